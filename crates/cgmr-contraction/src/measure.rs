@@ -174,14 +174,13 @@ impl Measure {
             Self::WeightedL1(w) => (LineKind::Column, Some(w)),
             Self::WeightedLInf(w) => (LineKind::Row, Some(w)),
         };
-        if let Some(w) = weights {
-            if w.len() != dim {
+        if let Some(w) = weights
+            && w.len() != dim {
                 return Err(ContractionError::WeightCountMismatch {
                     weights: w.len(),
                     dim,
                 });
             }
-        }
         Ok(Some(LineMeasure {
             kind,
             weights: weights.map(Weights::as_slice),

@@ -1,6 +1,7 @@
 //! The error type of the benchmark harness.
 
 use cgmr_baselines::BaselineError;
+use cgmr_core::{CoreError, SystemError};
 use cgmr_data::DataError;
 use cgmr_sim::SimError;
 
@@ -123,4 +124,10 @@ pub enum RowError {
     /// From a baseline's learning (SEDS, CLF-DM).
     #[error(transparent)]
     Baseline(#[from] BaselineError),
+    /// A bad setting or input (rollout settings, a start).
+    #[error(transparent)]
+    Core(#[from] CoreError),
+    /// From a trained system's rollout or velocity evaluation.
+    #[error(transparent)]
+    System(SystemError),
 }

@@ -1,10 +1,8 @@
 //! The global-convergence check: rollouts from a grid of starts over a box around the data.
 
+use cgmr_core::{DynamicalSystem, Outcome, RolloutConfig, SystemError};
 use cgmr_data::Demonstration;
-use cgmr_sim::{Outcome, RolloutConfig, SimError};
 use serde::{Deserialize, Serialize};
-
-use crate::methods::TrainedSystem;
 
 /// How much larger than the data's bounding box the grid's box is, per side (protocol: 3x).
 pub const GRID_BOX_SCALE: f64 = 3.0;
@@ -136,12 +134,12 @@ impl ConvergenceCheck {
 /// stop.
 ///
 /// # Errors
-/// [`SimError`] for a start of the wrong dimension or a non-finite one.
+/// The system's error for a start of the wrong dimension or a non-finite one.
 pub fn check_convergence(
-    system: &dyn TrainedSystem,
+    system: &dyn DynamicalSystem,
     starts: &[Vec<f64>],
     config: &RolloutConfig,
-) -> Result<ConvergenceCheck, SimError> {
+) -> Result<ConvergenceCheck, SystemError> {
     let mut check = ConvergenceCheck {
         starts: starts.len(),
         converged: 0,

@@ -5,9 +5,10 @@ use std::ops::RangeInclusive;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use cgmr_core::{RolloutConfig, SystemError, Tolerance};
 use cgmr_data::Demonstration;
 use cgmr_data::lasa::{self, LasaMotion};
-use cgmr_sim::{CgmrModel, RolloutConfig, SimError, Tolerance};
+use cgmr_sim::{CgmrModel, SimError};
 use rayon::prelude::*;
 
 use crate::convergence::{check_convergence, data_diagonal, grid_starts};
@@ -183,7 +184,7 @@ impl BenchConfig {
                 motion: String::new(),
                 seed: self.first_seed,
                 method: "rollout settings",
-                source: Box::new(RowError::Sim(source)),
+                source: Box::new(RowError::Core(source)),
             })?;
         let jobs: Vec<(usize, u64)> = (0..motions.len())
             .flat_map(|mi| self.seeds().map(move |seed| (mi, seed)))
@@ -265,6 +266,15 @@ impl BenchConfig {
                 source: Box::new(RowError::Sim(source)),
             }
         };
+        let system_error = |method: Method| {
+            let motion = motion.to_owned();
+            move |source: SystemError| BenchError::Method {
+                motion,
+                seed,
+                method: method.name(),
+                source: Box::new(RowError::System(source)),
+            }
+        };
         let row_error = |method: Method| {
             let motion = motion.to_owned();
             move |source: RowError| BenchError::Method {
@@ -322,7 +332,7 @@ impl BenchConfig {
                     self.tolerance_fraction * data_diagonal(demos).max(f64::MIN_POSITIVE),
                 ))
                 .build()
-                .map_err(method_error(first))?
+                .map_err(|e| row_error(first)(e.into()))?
         };
         let m = demos[0].dim();
         let mut out = JobOutput {
@@ -337,15 +347,16 @@ impl BenchConfig {
                 VelocityErrorAccumulator::new(m).map_err(metric_error(method))?;
             let mut figure_reproductions = Vec::new();
             for (index, demo) in demos.iter().enumerate() {
-                let predicted = system
-                    .predict_velocities(demo)
-                    .map_err(method_error(method))?;
+                let mut predicted = vec![0.0; demo.velocities().len()];
+                system
+                    .velocities_along(demo.positions(), &mut predicted)
+                    .map_err(system_error(method))?;
                 velocity_error
                     .add(demo.velocities(), &predicted)
                     .map_err(metric_error(method))?;
                 let reproduction = system
                     .reproduce(demo.start(), rollout)
-                    .map_err(method_error(method))?;
+                    .map_err(system_error(method))?;
                 let record = reproduction_metrics(
                     motion,
                     seed,
@@ -372,7 +383,7 @@ impl BenchConfig {
             if !starts.is_empty() {
                 let grid_start = Instant::now();
                 let check = check_convergence(system, &starts, &grid_rollout)
-                    .map_err(method_error(method))?;
+                    .map_err(system_error(method))?;
                 let cost = grid_start.elapsed();
                 out.convergence_time += cost;
                 out.convergence.push(ConvergenceRecord {
@@ -384,8 +395,9 @@ impl BenchConfig {
                     cost_s: cost.as_secs_f64(),
                 });
             }
-            if let Some(model) = system
-                .cgmr_model()
+            if let Some(model) = row
+                .cgmr
+                .as_ref()
                 .filter(|_| !figure_reproductions.is_empty())
             {
                 out.figure = Some(MotionFigure {
@@ -408,7 +420,7 @@ fn reproduction_metrics(
     method: Method,
     demo_index: usize,
     demo: &Demonstration,
-    reproduction: &crate::methods::Reproduction,
+    reproduction: &cgmr_core::Reproduction,
     target: &[f64],
 ) -> Result<ReproductionRecord, crate::EvalError> {
     let m = demo.dim();

@@ -47,7 +47,7 @@ pub use convergence::{
     ConvergenceCheck, GRID_BOX_SCALE, StopPoint, check_convergence, data_diagonal, grid_starts,
 };
 pub use harness::{BenchConfig, BenchConfigBuilder, BenchOutput, MotionFigure};
-pub use methods::{FitSettings, Method, Reproduction, SharedFit, TrainedMethod, TrainedSystem};
+pub use methods::{FitSettings, Method, SharedFit, TrainedMethod};
 pub use report::{
     BenchReport, ConvergenceRecord, FailureRecord, Records, ReproductionRecord, RowSummary,
     RunRecord, SettingsRecord, TimingRecord,

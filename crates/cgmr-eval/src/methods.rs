@@ -10,12 +10,10 @@ use std::time::{Duration, Instant};
 
 use cgmr_baselines::{ClfConfig, ClfDmField, SedsConfig, SedsModel};
 use cgmr_contraction::{GainConfig, GainRule, Measure};
+use cgmr_core::{DynamicalSystem, FieldSystem};
 use cgmr_data::Demonstration;
 use cgmr_gmm::EmConfig;
-use cgmr_sim::{
-    CgmrConfig, CgmrModel, DEFAULT_RATE, GmrField, LearnReport, RolloutConfig, SimError,
-    VectorField,
-};
+use cgmr_sim::{CgmrConfig, CgmrModel, DEFAULT_RATE, GmrField, LearnReport, SimError};
 
 use crate::{BenchError, RowError};
 
@@ -117,11 +115,12 @@ impl Method {
             Method::Gmr => Ok(TrainedMethod {
                 method: self,
                 training_time: gains_free.saturating_sub(timings.area),
-                system: Box::new(FieldSystem {
-                    field: GmrField::new(fit.model.gmr().clone())?,
+                system: Box::new(FieldSystem::new(
+                    GmrField::new(fit.model.gmr().clone())?,
                     target,
                     time_cap,
-                }),
+                )?),
+                cgmr: None,
             }),
             Method::Cgmr => {
                 let start = Instant::now();
@@ -142,15 +141,15 @@ impl Method {
                 Ok(TrainedMethod {
                     method: self,
                     training_time: gains_free + start.elapsed(),
-                    system: Box::new(CgmrSystem { model }),
+                    system: Box::new(model.clone()),
+                    cgmr: Some(model),
                 })
             }
             Method::CgmrPlus => Ok(TrainedMethod {
                 method: self,
                 training_time: timings.total,
-                system: Box::new(CgmrSystem {
-                    model: fit.model.clone(),
-                }),
+                system: Box::new(fit.model.clone()),
+                cgmr: Some(fit.model.clone()),
             }),
             Method::Seds => {
                 let config = SedsConfig::builder().build()?;
@@ -159,11 +158,8 @@ impl Method {
                 Ok(TrainedMethod {
                     method: self,
                     training_time: timings.selection + report.wall_time,
-                    system: Box::new(FieldSystem::<SedsModel> {
-                        field: model,
-                        target,
-                        time_cap,
-                    }),
+                    system: Box::new(FieldSystem::<SedsModel>::new(model, target, time_cap)?),
+                    cgmr: None,
                 })
             }
             Method::SedsIiClf0 | Method::SedsIiClf3 => {
@@ -183,11 +179,8 @@ impl Method {
                 Ok(TrainedMethod {
                     method: self,
                     training_time: timings.selection + timings.regression + report.wall_time,
-                    system: Box::new(FieldSystem {
-                        field,
-                        target,
-                        time_cap,
-                    }),
+                    system: Box::new(FieldSystem::new(field, target, time_cap)?),
+                    cgmr: None,
                 })
             }
         }
@@ -270,107 +263,9 @@ pub struct TrainedMethod {
     /// Wall-clock training time (see [`Method::train`]).
     pub training_time: Duration,
     /// The trained system.
-    pub system: Box<dyn TrainedSystem>,
-}
-
-/// A rollout as the benchmark records it.
-#[derive(Debug, Clone)]
-pub struct Reproduction {
-    /// Times and positions.
-    pub trajectory: cgmr_sim::Trajectory,
-    /// Whether stall handling switched the controller on before `t_max`.
-    pub stalled: bool,
-}
-
-/// What the harness needs from a trained row.
-pub trait TrainedSystem: Send + Sync {
-    /// The target `x*` rollouts converge to.
-    fn target(&self) -> &[f64];
-
-    /// Rolls out from `start` with the step and tolerance of `config`; a system without a
-    /// convergence certificate applies its own time cap when `config` sets none.
-    ///
-    /// # Errors
-    /// [`SimError`] for a bad start.
-    fn reproduce(&self, start: &[f64], config: &RolloutConfig) -> Result<Reproduction, SimError>;
-
-    /// The velocities `f(x)` the row predicts at every sample of `demo` (row-major, the
-    /// layout of [`Demonstration::velocities`]), for the velocity error V_e.
-    fn predict_velocities(&self, demo: &Demonstration) -> Result<Vec<f64>, SimError>;
-
+    pub system: Box<dyn DynamicalSystem>,
     /// The C-GMR model behind the row, if it is one (for the figures).
-    fn cgmr_model(&self) -> Option<&CgmrModel> {
-        None
-    }
-}
-
-/// A row that is a plain vector field (GMR, SEDS, CLF-DM), rolled out with a time cap.
-struct FieldSystem<F> {
-    field: F,
-    target: Vec<f64>,
-    time_cap: f64,
-}
-
-impl<F> TrainedSystem for FieldSystem<F>
-where
-    F: VectorField + Send + Sync,
-{
-    fn target(&self) -> &[f64] {
-        &self.target
-    }
-
-    fn reproduce(&self, start: &[f64], config: &RolloutConfig) -> Result<Reproduction, SimError> {
-        let capped;
-        let config = match config.max_time() {
-            Some(_) => config,
-            None => {
-                capped = RolloutConfig::builder()
-                    .dt(config.dt())
-                    .integrator(config.integrator())
-                    .tolerance(config.tolerance())
-                    .max_time(self.time_cap)
-                    .build()?;
-                &capped
-            }
-        };
-        Ok(Reproduction {
-            trajectory: cgmr_sim::rollout(&self.field, start, &self.target, config)?,
-            stalled: false,
-        })
-    }
-
-    fn predict_velocities(&self, demo: &Demonstration) -> Result<Vec<f64>, SimError> {
-        predict_with(&self.field, demo)
-    }
-}
-
-struct CgmrSystem {
-    model: CgmrModel,
-}
-
-impl TrainedSystem for CgmrSystem {
-    fn target(&self) -> &[f64] {
-        self.model.target()
-    }
-
-    fn reproduce(&self, start: &[f64], config: &RolloutConfig) -> Result<Reproduction, SimError> {
-        let rollout = self.model.rollout(start, config)?;
-        Ok(Reproduction {
-            trajectory: rollout.trajectory,
-            stalled: rollout.stalled,
-        })
-    }
-
-    /// The controlled field with `omega` at its steady state `c(x)` for the ball of a
-    /// rollout from the demonstration's first point (errata E5).
-    fn predict_velocities(&self, demo: &Demonstration) -> Result<Vec<f64>, SimError> {
-        let ball = self.model.ball_for(demo.start())?;
-        predict_with(&self.model.steady_state_field(ball), demo)
-    }
-
-    fn cgmr_model(&self) -> Option<&CgmrModel> {
-        Some(&self.model)
-    }
+    pub cgmr: Option<CgmrModel>,
 }
 
 /// Root-mean-square distance of the demonstrations' samples to `target`.
@@ -389,26 +284,10 @@ fn rms_distance(demos: &[Demonstration], target: &[f64]) -> f64 {
     (sum / count.max(1) as f64).sqrt()
 }
 
-fn predict_with<F: VectorField>(field: &F, demo: &Demonstration) -> Result<Vec<f64>, SimError> {
-    let m = field.dim();
-    if demo.dim() != m {
-        return Err(SimError::DimensionMismatch {
-            what: "demonstration",
-            expected: m,
-            actual: demo.dim(),
-        });
-    }
-    let mut scratch = field.scratch();
-    let mut out = vec![0.0; demo.len() * m];
-    for (i, row) in out.chunks_exact_mut(m).enumerate() {
-        field.velocity(demo.position(i), row, &mut scratch);
-    }
-    Ok(out)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cgmr_core::RolloutConfig;
 
     #[test]
     fn names_round_trip_and_unknown_names_list_the_rows() {
@@ -465,27 +344,29 @@ mod tests {
         let config = RolloutConfig::default();
         for row in &rows {
             assert_eq!(row.system.target(), fit.model.target());
-            let v = row.system.predict_velocities(&demos[0]).unwrap();
-            assert_eq!(v.len(), demos[0].velocities().len());
+            let mut v = vec![0.0; demos[0].velocities().len()];
+            row.system
+                .velocities_along(demos[0].positions(), &mut v)
+                .unwrap();
             assert!(v.iter().all(|x| x.is_finite()));
             let r = row.system.reproduce(demos[0].start(), &config).unwrap();
             if row.method.guarantees_convergence() {
                 assert!(r.trajectory.converged());
-                assert!(row.system.cgmr_model().is_some());
+                assert!(row.cgmr.as_ref().is_some());
             } else {
-                assert!(row.system.cgmr_model().is_none());
+                assert!(row.cgmr.as_ref().is_none());
                 // The GMR row stops at its own cap at the latest.
                 assert!(r.trajectory.duration() <= fit.gmr_time_cap + 0.01);
             }
         }
         // The paper row bounds mu_inf with the paper rule, not the C-GMR+ gains.
-        let paper = rows[1].system.cgmr_model().unwrap();
+        let paper = rows[1].cgmr.as_ref().unwrap();
         assert_eq!(paper.gains().config().measure(), &Measure::LInf);
         assert_eq!(paper.activation().stall_speed, None);
         assert!(
             rows[2]
-                .system
-                .cgmr_model()
+                .cgmr
+                .as_ref()
                 .unwrap()
                 .activation()
                 .stall_speed

@@ -80,7 +80,7 @@ pub(crate) fn validate_points(data: &[f64], dim: usize, what: Input) -> Result<u
     if data.is_empty() {
         return Err(EvalError::Empty { what });
     }
-    if data.len() % dim != 0 {
+    if !data.len().is_multiple_of(dim) {
         return Err(EvalError::LengthNotMultipleOfDimension {
             what,
             len: data.len(),

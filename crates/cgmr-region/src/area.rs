@@ -56,7 +56,7 @@ impl DemonstrationArea {
         if positions.is_empty() {
             return Err(RegionError::NoTrainingPoints);
         }
-        if positions.len() % m != 0 {
+        if !positions.len().is_multiple_of(m) {
             return Err(RegionError::LengthMismatch {
                 what: "training positions (a multiple of the input dimension)",
                 expected: positions.len() / m * m,

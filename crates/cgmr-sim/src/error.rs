@@ -1,6 +1,7 @@
 //! The error type of the crate.
 
 use cgmr_contraction::ContractionError;
+use cgmr_core::CoreError;
 use cgmr_data::DataError;
 use cgmr_gmm::GmmError;
 use cgmr_region::RegionError;
@@ -22,40 +23,15 @@ pub enum SimError {
         /// The first demonstration's dimension.
         expected: usize,
     },
-    /// A configuration value is out of range.
-    #[error("configuration parameter `{parameter}` is {value}, expected {expected}")]
-    InvalidParameter {
-        /// The parameter's name.
-        parameter: &'static str,
-        /// The value given.
-        value: f64,
-        /// What is accepted.
-        expected: &'static str,
-    },
-    /// A point, target or start has the wrong dimension.
-    #[error("{what} has dimension {actual}, expected {expected}")]
-    DimensionMismatch {
-        /// What was given.
-        what: &'static str,
-        /// The model's dimension.
-        expected: usize,
-        /// The dimension given.
-        actual: usize,
-    },
-    /// A start point or target holds NaN or an infinity.
-    #[error("{what} holds a non-finite value at index {index}")]
-    NonFinite {
-        /// What was given.
-        what: &'static str,
-        /// Index of the first non-finite value.
-        index: usize,
-    },
     /// A saved model is internally inconsistent.
     #[error("inconsistent model: {what}")]
     InconsistentModel {
         /// What does not fit.
         what: &'static str,
     },
+    /// A bad input: a dimension mismatch, a non-finite value, a setting out of range.
+    #[error(transparent)]
+    Core(#[from] CoreError),
     /// From the demonstrations.
     #[error(transparent)]
     Data(#[from] DataError),

@@ -1,29 +1,10 @@
-//! The vector-field abstraction shared by GMR, C-GMR and the baselines.
+//! The plain GMR field as a [`VectorField`].
 
 use cgmr_gmm::{Gmr, GmrScratch};
 
+use cgmr_core::{CoreError, VectorField};
+
 use crate::SimError;
-
-/// An autonomous velocity field `xdot = f(x)` on `R^m`.
-///
-/// `velocity` is the hot path: it must not allocate; per-call working memory lives in
-/// `Scratch`, made once by [`VectorField::scratch`].
-pub trait VectorField {
-    /// Working memory for one evaluation.
-    type Scratch;
-
-    /// The state dimension `m`.
-    fn dim(&self) -> usize;
-
-    /// Fresh working memory.
-    fn scratch(&self) -> Self::Scratch;
-
-    /// Writes `f(x)` into `out` (both of length `dim()`).
-    ///
-    /// # Panics
-    /// Implementations may panic if a slice length differs from `dim()`.
-    fn velocity(&self, x: &[f64], out: &mut [f64], scratch: &mut Self::Scratch);
-}
 
 /// The plain GMR field, the paper's equation (1): no stabilisation, so it may have spurious
 /// attractors.
@@ -36,14 +17,15 @@ impl GmrField {
     /// Wraps a GMR whose input and output dimensions agree (position to velocity).
     ///
     /// # Errors
-    /// [`SimError::DimensionMismatch`] if they differ.
+    /// [`CoreError::DimensionMismatch`] if they differ.
     pub fn new(gmr: Gmr) -> Result<Self, SimError> {
         if gmr.input_dim() != gmr.output_dim() {
-            return Err(SimError::DimensionMismatch {
+            return Err(CoreError::DimensionMismatch {
                 what: "GMR output (a velocity field needs output = input dimension)",
                 expected: gmr.input_dim(),
                 actual: gmr.output_dim(),
-            });
+            }
+            .into());
         }
         Ok(GmrField { gmr })
     }

@@ -9,8 +9,8 @@ use cgmr_gmm::{ComponentScore, Criterion, EmConfig, Init, select_components};
 use cgmr_region::DemonstrationArea;
 
 use crate::SimError;
-use crate::integrate::positive;
 use crate::model::{Activation, CgmrModel};
+use cgmr_core::{CoreError, check_positive as positive};
 
 /// Default contraction rate (1/s) the gains guarantee: `mu(A^k + U^k) <= -1`.
 ///
@@ -103,7 +103,7 @@ impl CgmrConfig {
     /// [`SimError::NoDemonstrations`], [`SimError::DemonstrationDimension`],
     /// [`SimError::Data`] (subsampling), [`SimError::Gmm`] (too few samples for the largest
     /// `K`, a fit that fails), [`SimError::Region`], [`SimError::Contraction`],
-    /// [`SimError::DimensionMismatch`] for a target of the wrong dimension.
+    /// [`CoreError::DimensionMismatch`] for a target of the wrong dimension.
     pub fn learn(&self, demos: &[Demonstration]) -> Result<(CgmrModel, LearnReport), SimError> {
         let start = Instant::now();
         let first = demos.first().ok_or(SimError::NoDemonstrations)?;
@@ -290,7 +290,7 @@ impl CgmrConfigBuilder {
     /// Validates the settings.
     ///
     /// # Errors
-    /// [`SimError::InvalidParameter`] naming the first bad setting; [`SimError::Gmm`] for an
+    /// [`CoreError::InvalidParameter`] naming the first bad setting; [`SimError::Gmm`] for an
     /// empty component range; [`SimError::Contraction`] for a bad default gain.
     pub fn build(self) -> Result<CgmrConfig, SimError> {
         let gain = match self.gain {
@@ -317,46 +317,50 @@ impl CgmrConfigBuilder {
         };
         let (lo, hi) = (*c.components.start(), *c.components.end());
         if lo == 0 || lo > hi {
-            return Err(SimError::InvalidParameter {
+            return Err(CoreError::InvalidParameter {
                 parameter: "components",
                 value: lo as f64,
                 expected: "a non-empty range starting at 1 or more",
-            });
+            }
+            .into());
         }
         if c.subsample == 0 {
-            return Err(SimError::InvalidParameter {
+            return Err(CoreError::InvalidParameter {
                 parameter: "subsample",
                 value: 0.0,
                 expected: "a step of 1 or more",
-            });
+            }
+            .into());
         }
         if !(c.alpha > 0.0 && c.alpha <= 1.0) {
-            return Err(SimError::InvalidParameter {
+            return Err(CoreError::InvalidParameter {
                 parameter: "alpha",
                 value: c.alpha,
                 expected: "a value in (0, 1]",
-            });
+            }
+            .into());
         }
         if !(c.ball_fraction >= 0.0 && c.ball_fraction.is_finite()) {
-            return Err(SimError::InvalidParameter {
+            return Err(CoreError::InvalidParameter {
                 parameter: "ball_fraction",
                 value: c.ball_fraction,
                 expected: "a finite value >= 0",
-            });
+            }
+            .into());
         }
         positive("t_max_factor", c.t_max_factor)?;
         positive("gamma", c.gamma)?;
         if let Some(f) = c.stall_fraction {
             positive("stall_fraction", f)?;
         }
-        if let Some(t) = &c.target {
-            if let Some(index) = t.iter().position(|v| !v.is_finite()) {
-                return Err(SimError::NonFinite {
+        if let Some(t) = &c.target
+            && let Some(index) = t.iter().position(|v| !v.is_finite()) {
+                return Err(CoreError::NonFinite {
                     what: "target",
                     index,
-                });
+                }
+                .into());
             }
-        }
         Ok(c)
     }
 }

@@ -46,15 +46,17 @@
 
 mod error;
 mod field;
-mod integrate;
 mod learn;
 mod model;
+mod system;
 
 pub use error::SimError;
-pub use field::{GmrField, VectorField};
-pub use integrate::{
+pub use field::GmrField;
+// Transitional re-exports: these moved to `cgmr-core`; import them from there.
+#[doc(no_inline)]
+pub use cgmr_core::{
     DEFAULT_FIELD_TIME_CAP, Integrator, Outcome, RolloutConfig, RolloutConfigBuilder, Stepper,
-    Tolerance, Trajectory, rollout,
+    Tolerance, Trajectory, VectorField, rollout,
 };
 pub use learn::{
     CgmrConfig, CgmrConfigBuilder, DEFAULT_GAMMA, DEFAULT_RATE, LearnReport, StageTimings,

@@ -6,8 +6,12 @@ use cgmr_gmm::{Gmr, GmrScratch};
 use cgmr_region::{DemonstrationArea, Region, Regions, TargetBall};
 use serde::{Deserialize, Serialize};
 
-use crate::integrate::{Outcome, Stepper, Trajectory, check_point, distance, positive};
-use crate::{RolloutConfig, SimError, VectorField};
+use cgmr_core::{
+    CoreError, Outcome, RolloutConfig, Stepper, Trajectory, VectorField, check_point,
+    check_positive as positive, distance,
+};
+
+use crate::SimError;
 
 /// The kind tag of C-GMR model files (see [`cgmr_gmm::io`]).
 pub const MODEL_KIND: ModelKind = ModelKind(*b"CGMR");
@@ -33,11 +37,12 @@ impl Activation {
         positive("gamma", self.gamma)?;
         positive("t_max", self.t_max)?;
         if !(self.ball_fraction >= 0.0 && self.ball_fraction.is_finite()) {
-            return Err(SimError::InvalidParameter {
+            return Err(CoreError::InvalidParameter {
                 parameter: "ball_fraction",
                 value: self.ball_fraction,
                 expected: "a finite value >= 0",
-            });
+            }
+            .into());
         }
         if let Some(speed) = self.stall_speed {
             positive("stall_speed", speed)?;
@@ -142,10 +147,10 @@ impl CgmrModel {
     /// Assembles a model and computes its gains.
     ///
     /// # Errors
-    /// [`SimError::DimensionMismatch`] if the GMR is not a field (`input != output`), or the
+    /// [`CoreError::DimensionMismatch`] if the GMR is not a field (`input != output`), or the
     /// target or area do not match it; [`SimError::Contraction`] if the gains cannot be
-    /// computed; [`SimError::InvalidParameter`] for a bad activation setting;
-    /// [`SimError::NonFinite`] for a non-finite target.
+    /// computed; [`CoreError::InvalidParameter`] for a bad activation setting;
+    /// [`CoreError::NonFinite`] for a non-finite target.
     pub fn new(
         gmr: Gmr,
         gain_config: &GainConfig,
@@ -155,11 +160,12 @@ impl CgmrModel {
     ) -> Result<Self, SimError> {
         let m = gmr.input_dim();
         if gmr.output_dim() != m {
-            return Err(SimError::DimensionMismatch {
+            return Err(CoreError::DimensionMismatch {
                 what: "GMR output (a velocity field needs output = input dimension)",
                 expected: m,
                 actual: gmr.output_dim(),
-            });
+            }
+            .into());
         }
         if area.log_thresholds().len() != gmr.n_components() {
             return Err(SimError::InconsistentModel {
@@ -219,7 +225,7 @@ impl CgmrModel {
     /// gains do not depend on the target; only `A^k x* + b^k` is recomputed.
     ///
     /// # Errors
-    /// [`SimError::DimensionMismatch`] / [`SimError::NonFinite`] for a bad target.
+    /// [`CoreError::DimensionMismatch`] / [`CoreError::NonFinite`] for a bad target.
     pub fn with_target(&self, target: Vec<f64>) -> Result<Self, SimError> {
         check_point("target", &target, self.dim())?;
         let mut model = self.clone();
@@ -305,7 +311,7 @@ impl CgmrModel {
     /// from `start` to the target).
     ///
     /// # Errors
-    /// [`SimError::DimensionMismatch`] / [`SimError::NonFinite`] for a bad start.
+    /// [`CoreError::DimensionMismatch`] / [`CoreError::NonFinite`] for a bad start.
     pub fn ball_for(&self, start: &[f64]) -> Result<TargetBall, SimError> {
         check_point("start", start, self.dim())?;
         Ok(TargetBall::from_start(
@@ -422,7 +428,7 @@ impl CgmrModel {
     /// distance: past the switch the certified distance shrinks by `e^-rate` per second.
     ///
     /// # Errors
-    /// [`SimError::DimensionMismatch`] / [`SimError::NonFinite`] for a bad start.
+    /// [`CoreError::DimensionMismatch`] / [`CoreError::NonFinite`] for a bad start.
     pub fn rollout(&self, start: &[f64], config: &RolloutConfig) -> Result<CgmrRollout, SimError> {
         let m = self.dim();
         let ball = self.ball_for(start)?;

@@ -1,5 +1,6 @@
 //! Models survive a save/load round trip exactly, and hostile files are rejected.
 
+use cgmr_core::CoreError;
 use cgmr_data::Demonstration;
 use cgmr_sim::{CgmrConfig, CgmrModel, RolloutConfig, SimError};
 
@@ -138,14 +139,17 @@ fn learning_rejects_bad_input() {
     let model = model();
     assert!(matches!(
         model.rollout(&[1.0, f64::INFINITY], &RolloutConfig::default()),
-        Err(SimError::NonFinite {
+        Err(SimError::Core(CoreError::NonFinite {
             what: "start",
             index: 1
-        })
+        }))
     ));
     assert!(matches!(
         model.rollout(&[1.0], &RolloutConfig::default()),
-        Err(SimError::DimensionMismatch { what: "start", .. })
+        Err(SimError::Core(CoreError::DimensionMismatch {
+            what: "start",
+            ..
+        }))
     ));
     assert!(model.with_target(vec![0.0, 0.0, 0.0]).is_err());
 }
