@@ -44,6 +44,43 @@ pub enum CoreError {
         /// What is accepted.
         expected: &'static str,
     },
+    /// A computation would exceed its configured work or memory budget (see
+    /// [`crate::RolloutConfig`]); nothing was (or no more was) computed.
+    #[error("{what} would need {required}, more than the budget of {budget}")]
+    WorkBudget {
+        /// What is counted: integration steps, samples kept, ...
+        what: &'static str,
+        /// How many would be needed (saturated at `u64::MAX`).
+        required: u64,
+        /// The budget.
+        budget: u64,
+    },
+    /// An input that must hold at least one value holds none.
+    #[error("{what} is empty")]
+    Empty {
+        /// What was given.
+        what: &'static str,
+    },
+    /// Values that must be non-decreasing are not.
+    #[error("{what} decreases at index {index}")]
+    NotIncreasing {
+        /// What was given.
+        what: &'static str,
+        /// Index of the first value smaller than its predecessor.
+        index: usize,
+    },
+}
+
+/// `value` as a count for [`CoreError::WorkBudget`]: rounded up, saturated at `u64::MAX`
+/// (also for NaN and infinities, which only arise from overflowing products of sizes).
+pub fn saturating_count(value: f64) -> u64 {
+    if value.is_nan() || value >= u64::MAX as f64 {
+        u64::MAX
+    } else if value <= 0.0 {
+        0
+    } else {
+        value.ceil() as u64
+    }
 }
 
 /// Checks that `x` has `dim` values, all finite.

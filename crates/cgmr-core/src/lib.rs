@@ -6,8 +6,10 @@
 //!   settings), and the checks that produce it ([`check_point`], [`check_positive`], ...).
 //!   Every other crate's error wraps it.
 //! - [`VectorField`]: an autonomous field `xdot = f(x)` with allocation-free evaluation.
-//! - [`Integrator`] and [`Stepper`] (explicit Euler, RK4), [`RolloutConfig`], [`rollout`]
-//!   of any field, and the resulting [`Trajectory`] with its [`Outcome`].
+//! - [`Integrator`] and [`Stepper`] (explicit Euler, RK4), [`RolloutConfig`] (step, scheme,
+//!   stopping rule, work budget, thinning), [`rollout`] of any field, and the resulting
+//!   [`Trajectory`] with its [`Outcome`]; [`Trajectory::resample_at`] for comparisons at
+//!   other sample times.
 //! - [`DynamicalSystem`]: the object-safe trait a learned motion implements to be rolled
 //!   out and compared (the benchmark holds `Box<dyn DynamicalSystem>`); [`FieldSystem`]
 //!   makes one of any field.
@@ -42,11 +44,14 @@ mod rollout;
 mod system;
 mod trajectory;
 
-pub use error::{CoreError, check_finite, check_len, check_point, check_positive};
+pub use error::{
+    CoreError, check_finite, check_len, check_point, check_positive, saturating_count,
+};
 pub use field::VectorField;
 pub use integrate::{Integrator, Stepper};
 pub use rollout::{
-    DEFAULT_FIELD_TIME_CAP, RolloutConfig, RolloutConfigBuilder, Tolerance, distance, rollout,
+    DEFAULT_FIELD_TIME_CAP, DEFAULT_SAMPLE_BUDGET, DEFAULT_STEP_BUDGET, RolloutConfig,
+    RolloutConfigBuilder, Tolerance, distance, rollout,
 };
 pub use system::{
     DynamicalSystem, FieldSystem, Reproduction, SystemError, check_path, field_velocities_along,

@@ -28,12 +28,42 @@ impl Region {
 
 /// The demonstration area `D_tot`: the set where some component's unweighted input density
 /// reaches its threshold `delta^k` (paper equation (8), errata E6).
+///
+/// Serialised as its [`AreaParts`]; deserialising validates them as
+/// [`DemonstrationArea::from_parts`] does.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "AreaParts", into = "AreaParts")]
 pub struct DemonstrationArea {
     alpha: f64,
     /// `ln delta^k`, or `None` for a component that wins no training point (it must not
     /// enlarge the area).
     log_thresholds: Vec<Option<f64>>,
+}
+
+/// The stored parameters of a [`DemonstrationArea`], unvalidated: what a model file holds.
+/// [`DemonstrationArea::from_parts`] (or `try_from`) checks them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AreaParts {
+    /// `alpha` in `(0, 1]`.
+    pub alpha: f64,
+    /// `ln delta^k` per component; `None` for a component without training points.
+    pub log_thresholds: Vec<Option<f64>>,
+}
+
+impl TryFrom<AreaParts> for DemonstrationArea {
+    type Error = RegionError;
+    fn try_from(parts: AreaParts) -> Result<Self, RegionError> {
+        DemonstrationArea::from_parts(parts.alpha, parts.log_thresholds)
+    }
+}
+
+impl From<DemonstrationArea> for AreaParts {
+    fn from(area: DemonstrationArea) -> Self {
+        AreaParts {
+            alpha: area.alpha,
+            log_thresholds: area.log_thresholds,
+        }
+    }
 }
 
 impl DemonstrationArea {
@@ -93,6 +123,28 @@ impl DemonstrationArea {
         })
     }
 
+    /// An area from stored parameters (a model file's), validated.
+    ///
+    /// # Errors
+    /// [`RegionError::InvalidAlpha`] unless `0 < alpha <= 1`;
+    /// [`RegionError::InvalidThreshold`] for a NaN or infinite threshold.
+    pub fn from_parts(alpha: f64, log_thresholds: Vec<Option<f64>>) -> Result<Self, RegionError> {
+        if !(alpha > 0.0 && alpha <= 1.0) {
+            return Err(RegionError::InvalidAlpha { alpha });
+        }
+        let bad = log_thresholds
+            .iter()
+            .enumerate()
+            .find_map(|(component, t)| t.filter(|v| !v.is_finite()).map(|v| (component, v)));
+        if let Some((component, value)) = bad {
+            return Err(RegionError::InvalidThreshold { component, value });
+        }
+        Ok(DemonstrationArea {
+            alpha,
+            log_thresholds,
+        })
+    }
+
     /// The `alpha` the area was built with.
     pub fn alpha(&self) -> f64 {
         self.alpha
@@ -143,11 +195,35 @@ impl DemonstrationArea {
     }
 }
 
-/// The ball `B_r` of radius `r` (Euclidean) around the target.
+/// The ball `B_r` of radius `r` (Euclidean) around the target. Deserialising validates as
+/// [`TargetBall::new`] does.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "BallParts", into = "BallParts")]
 pub struct TargetBall {
     center: Vec<f64>,
     radius: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct BallParts {
+    center: Vec<f64>,
+    radius: f64,
+}
+
+impl TryFrom<BallParts> for TargetBall {
+    type Error = RegionError;
+    fn try_from(parts: BallParts) -> Result<Self, RegionError> {
+        TargetBall::new(parts.center, parts.radius)
+    }
+}
+
+impl From<TargetBall> for BallParts {
+    fn from(ball: TargetBall) -> Self {
+        BallParts {
+            center: ball.center,
+            radius: ball.radius,
+        }
+    }
 }
 
 impl TargetBall {
@@ -190,6 +266,41 @@ impl TargetBall {
     /// The target `x*`.
     pub fn center(&self) -> &[f64] {
         &self.center
+    }
+
+    /// Moves the ball to a new centre of the same dimension, keeping its radius; in place
+    /// (no allocation), for a moving target.
+    ///
+    /// # Errors
+    /// [`RegionError::LengthMismatch`] / [`RegionError::NonFinite`]; the ball is unchanged.
+    pub fn move_to(&mut self, center: &[f64]) -> Result<(), RegionError> {
+        if center.len() != self.center.len() {
+            return Err(RegionError::LengthMismatch {
+                what: "target",
+                expected: self.center.len(),
+                actual: center.len(),
+            });
+        }
+        if let Some(index) = center.iter().position(|v| !v.is_finite()) {
+            return Err(RegionError::NonFinite {
+                what: "target",
+                index,
+            });
+        }
+        self.center.copy_from_slice(center);
+        Ok(())
+    }
+
+    /// Sets the radius (finite, >= 0), keeping the centre.
+    ///
+    /// # Errors
+    /// [`RegionError::InvalidRadius`]; the ball is unchanged.
+    pub fn set_radius(&mut self, radius: f64) -> Result<(), RegionError> {
+        if !(radius >= 0.0 && radius.is_finite()) {
+            return Err(RegionError::InvalidRadius { radius });
+        }
+        self.radius = radius;
+        Ok(())
     }
 
     /// The radius `r`.
@@ -369,5 +480,48 @@ mod tests {
         assert!((ball.radius() - 0.75).abs() < 1e-15);
         assert!(ball.contains(&[0.75, 0.0]));
         assert!(!ball.contains(&[0.76, 0.0]));
+    }
+
+    #[test]
+    fn deserialising_validates() {
+        let gmr = two_component_gmr();
+        let area = DemonstrationArea::from_training(&gmr, &[0.0, 0.0, 9.0, 0.0], 0.1).unwrap();
+        let text = serde_json::to_string(&area).unwrap();
+        assert_eq!(serde_json::from_str::<DemonstrationArea>(&text).unwrap(), area);
+        for (bad, expected) in [
+            (r#"{"alpha":0.0,"log_thresholds":[null]}"#, "alpha"),
+            (r#"{"alpha":-0.5,"log_thresholds":[null]}"#, "alpha"),
+            (r#"{"alpha":1.5,"log_thresholds":[null]}"#, "alpha"),
+        ] {
+            let error = serde_json::from_str::<DemonstrationArea>(bad).unwrap_err();
+            assert!(error.to_string().contains(expected), "{bad}: {error}");
+        }
+        assert!(matches!(
+            DemonstrationArea::from_parts(f64::NAN, vec![]),
+            Err(RegionError::InvalidAlpha { .. })
+        ));
+        assert!(matches!(
+            DemonstrationArea::from_parts(0.1, vec![Some(f64::NAN)]),
+            Err(RegionError::InvalidThreshold { component: 0, .. })
+        ));
+        assert!(matches!(
+            DemonstrationArea::from_parts(0.1, vec![None, Some(f64::NEG_INFINITY)]),
+            Err(RegionError::InvalidThreshold { component: 1, .. })
+        ));
+        assert!(serde_json::from_str::<TargetBall>(r#"{"center":[0.0],"radius":-1.0}"#).is_err());
+        assert!(serde_json::from_str::<TargetBall>(r#"{"center":[0.0],"radius":1.0}"#).is_ok());
+    }
+
+    #[test]
+    fn a_ball_moves_in_place() {
+        let mut ball = TargetBall::new(vec![0.0, 0.0], 1.0).unwrap();
+        ball.move_to(&[3.0, 4.0]).unwrap();
+        assert_eq!(ball.center(), &[3.0, 4.0]);
+        assert!(ball.contains(&[3.5, 4.0]));
+        assert!(ball.move_to(&[1.0]).is_err());
+        assert!(ball.move_to(&[1.0, f64::NAN]).is_err());
+        assert!(ball.set_radius(f64::INFINITY).is_err());
+        assert_eq!(ball.center(), &[3.0, 4.0]);
+        assert_eq!(ball.radius(), 1.0);
     }
 }

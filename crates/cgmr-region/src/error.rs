@@ -16,6 +16,14 @@ pub enum RegionError {
         /// The value given.
         radius: f64,
     },
+    /// A stored threshold `ln delta^k` is NaN or infinite.
+    #[error("threshold of component {component} is {value}, expected a finite log-density")]
+    InvalidThreshold {
+        /// The component.
+        component: usize,
+        /// The value found.
+        value: f64,
+    },
     /// No training point was given.
     #[error("the demonstration area needs at least one training point")]
     NoTrainingPoints,

@@ -44,5 +44,5 @@
 mod area;
 mod error;
 
-pub use area::{DemonstrationArea, Region, Regions, TargetBall};
+pub use area::{AreaParts, DemonstrationArea, Region, Regions, TargetBall};
 pub use error::RegionError;

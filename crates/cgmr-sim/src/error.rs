@@ -29,6 +29,17 @@ pub enum SimError {
         /// What does not fit.
         what: &'static str,
     },
+    /// A model quantity lies outside the documented range that keeps its rollouts
+    /// meaningful in floating point (`docs/limits.md`, [`crate::limits`]).
+    #[error("{what} is {value:e}, outside the supported range (limit {limit:e}; see docs/limits.md)")]
+    OutOfRange {
+        /// The quantity, as a ratio to the scale it is measured against.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+        /// The limit it exceeds (an upper bound, or a lower bound where `what` says so).
+        limit: f64,
+    },
     /// A bad input: a dimension mismatch, a non-finite value, a setting out of range.
     #[error(transparent)]
     Core(#[from] CoreError),

@@ -61,6 +61,8 @@ pub use cgmr_core::{
 pub use learn::{
     CgmrConfig, CgmrConfigBuilder, DEFAULT_GAMMA, DEFAULT_RATE, LearnReport, StageTimings,
 };
+pub use model::limits;
 pub use model::{
-    Activation, CgmrModel, CgmrRollout, CgmrScratch, ContractedField, MODEL_KIND, SteadyStateField,
+    Activation, CgmrModel, CgmrRollout, CgmrScratch, ControlledField, Controller, MODEL_KIND,
+    OmegaMode, Tick,
 };
