@@ -210,7 +210,9 @@ impl RolloutConfig {
     /// [`CoreError::WorkBudget`] naming the samples.
     pub fn check_samples(&self, steps: u64) -> Result<(), CoreError> {
         // Every keep_every-th sample, the first one, and the last one.
-        let required = (steps / self.keep_every).saturating_add(2).min(steps.saturating_add(1));
+        let required = (steps / self.keep_every)
+            .saturating_add(2)
+            .min(steps.saturating_add(1));
         if required > self.sample_budget {
             return Err(CoreError::WorkBudget {
                 what: "samples kept (raise keep_every)",
@@ -291,8 +293,18 @@ impl RolloutConfigBuilder {
                 })
             }
         };
-        count("step_budget", c.step_budget, 1, "a budget of 1 step or more")?;
-        count("sample_budget", c.sample_budget, 2, "a budget of 2 samples or more")?;
+        count(
+            "step_budget",
+            c.step_budget,
+            1,
+            "a budget of 1 step or more",
+        )?;
+        count(
+            "sample_budget",
+            c.sample_budget,
+            2,
+            "a budget of 2 samples or more",
+        )?;
         count("keep_every", c.keep_every, 1, "1 or more")?;
         Ok(c)
     }
@@ -500,7 +512,8 @@ mod tests {
             RolloutConfig::default()
         );
         // The budgets may be left out (older files); the defaults apply.
-        let old = r#"{"dt":0.01,"integrator":"Euler","tolerance":{"Absolute":0.1},"max_time":null}"#;
+        let old =
+            r#"{"dt":0.01,"integrator":"Euler","tolerance":{"Absolute":0.1},"max_time":null}"#;
         let c = serde_json::from_str::<RolloutConfig>(old).unwrap();
         assert_eq!(c.step_budget(), DEFAULT_STEP_BUDGET);
         assert_eq!(c.keep_every(), 1);

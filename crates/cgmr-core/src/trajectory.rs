@@ -55,11 +55,15 @@ impl TryFrom<TrajectoryFields> for Trajectory {
                 expected: "a dimension of 1 or more",
             });
         }
-        let expected = f.times.len().checked_mul(f.dim).ok_or(CoreError::LengthMismatch {
-            what: "trajectory positions",
-            expected: usize::MAX,
-            actual: f.positions.len(),
-        })?;
+        let expected = f
+            .times
+            .len()
+            .checked_mul(f.dim)
+            .ok_or(CoreError::LengthMismatch {
+                what: "trajectory positions",
+                expected: usize::MAX,
+                actual: f.positions.len(),
+            })?;
         crate::check_len("trajectory positions", &f.positions, expected)?;
         check_finite("trajectory times", &f.times)?;
         check_increasing("trajectory times", &f.times)?;
@@ -262,14 +266,19 @@ mod tests {
 
     #[test]
     fn resampling_interpolates_and_clamps() {
-        let r = line().resample_at(&[-1.0, 0.0, 0.5, 1.0, 2.0, 3.0, 10.0]).unwrap();
+        let r = line()
+            .resample_at(&[-1.0, 0.0, 0.5, 1.0, 2.0, 3.0, 10.0])
+            .unwrap();
         assert_eq!(r.times(), &[-1.0, 0.0, 0.5, 1.0, 2.0, 3.0, 10.0]);
         // The segments are linear in t, so interpolation is exact up to one rounding of
         // values of order 1.
         let expected = [0.0, 0.0, 0.5, 1.0, 2.0, 3.0, 3.0];
         for (i, e) in expected.iter().enumerate() {
             let p = r.position(i);
-            assert!((p[0] - e).abs() <= 1e-15 && (p[1] + 2.0 * e).abs() <= 1e-15, "{i}: {p:?}");
+            assert!(
+                (p[0] - e).abs() <= 1e-15 && (p[1] + 2.0 * e).abs() <= 1e-15,
+                "{i}: {p:?}"
+            );
         }
         // Sample times give the samples exactly.
         assert_eq!(r.position(3), &[1.0, -2.0]);

@@ -487,7 +487,10 @@ mod tests {
         let gmr = two_component_gmr();
         let area = DemonstrationArea::from_training(&gmr, &[0.0, 0.0, 9.0, 0.0], 0.1).unwrap();
         let text = serde_json::to_string(&area).unwrap();
-        assert_eq!(serde_json::from_str::<DemonstrationArea>(&text).unwrap(), area);
+        assert_eq!(
+            serde_json::from_str::<DemonstrationArea>(&text).unwrap(),
+            area
+        );
         for (bad, expected) in [
             (r#"{"alpha":0.0,"log_thresholds":[null]}"#, "alpha"),
             (r#"{"alpha":-0.5,"log_thresholds":[null]}"#, "alpha"),

@@ -1,4 +1,5 @@
-//! One Euler step of the controlled C-GMR system (2-D, K = 10) and one full reproduction.
+//! One controller tick and one Euler step of the controlled C-GMR system (2-D, K = 10),
+//! and one full reproduction.
 //!
 //! `cargo bench -p cgmr-sim --bench sim`. The reproduction uses LASA's Angle motion when the
 //! data are found (CGMR_LASA_DIR or ../shared/datasets/lasa), else a synthetic motion; the
@@ -7,8 +8,9 @@
 use std::hint::black_box;
 use std::path::PathBuf;
 
+use cgmr_core::{Integrator, RolloutConfig, Stepper};
 use cgmr_data::Demonstration;
-use cgmr_sim::{CgmrConfig, CgmrModel, Integrator, RolloutConfig, Stepper};
+use cgmr_sim::{CgmrConfig, CgmrModel};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn synthetic() -> Vec<Demonstration> {
@@ -69,6 +71,24 @@ fn bench(c: &mut Criterion) {
             // Stay near the data: restart when close to the target.
             if state[0].abs() + state[1].abs() < 1.0 {
                 state.copy_from_slice(&start);
+            }
+        })
+    });
+
+    // One tick of the online controller (activation law, region, command) plus the
+    // robot's Euler update: what a control loop pays per period.
+    let mut controller = model.controller(&start).unwrap();
+    let mut state = start.clone();
+    c.bench_function(&format!("cgmr_controller_tick_2d_k10_{source}"), |b| {
+        b.iter(|| {
+            controller
+                .tick(black_box(&state), 0.002, &mut velocity)
+                .unwrap();
+            state[0] += 0.002 * velocity[0];
+            state[1] += 0.002 * velocity[1];
+            if state[0].abs() + state[1].abs() < 1.0 {
+                state.copy_from_slice(&start);
+                controller.restart(&start).unwrap();
             }
         })
     });

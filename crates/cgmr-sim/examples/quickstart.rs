@@ -3,8 +3,9 @@
 //!
 //! `cargo run -p cgmr-sim --example quickstart`
 
+use cgmr_core::RolloutConfig;
 use cgmr_data::Demonstration;
-use cgmr_sim::{CgmrConfig, RolloutConfig};
+use cgmr_sim::CgmrConfig;
 
 /// A "C"-shaped approach to the origin: a half circle of radius 40 followed by a straight
 /// final approach, three demonstrations with small offsets, 100 Hz for 3 s.

@@ -31,7 +31,9 @@ pub enum SimError {
     },
     /// A model quantity lies outside the documented range that keeps its rollouts
     /// meaningful in floating point (`docs/limits.md`, [`crate::limits`]).
-    #[error("{what} is {value:e}, outside the supported range (limit {limit:e}; see docs/limits.md)")]
+    #[error(
+        "{what} is {value:e}, outside the supported range (limit {limit:e}; see docs/limits.md)"
+    )]
     OutOfRange {
         /// The quantity, as a ratio to the scale it is measured against.
         what: &'static str,

@@ -15,7 +15,8 @@
 //!
 //! ```
 //! use cgmr_data::Demonstration;
-//! use cgmr_sim::{CgmrConfig, RolloutConfig};
+//! use cgmr_core::RolloutConfig;
+//! use cgmr_sim::CgmrConfig;
 //!
 //! // Three demonstrations of a curved approach to the origin, made up here.
 //! let demos: Vec<Demonstration> = (0..3)

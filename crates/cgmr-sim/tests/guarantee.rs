@@ -348,7 +348,14 @@ fn rotation_dominated_slope_with_mu_2_converges() {
         .unwrap()
         .regression(2)
         .unwrap();
-    let model = assemble(gmr, Measure::L2, GainRule::Minimal, 1.0, vec![0.0, 0.0], 1.0);
+    let model = assemble(
+        gmr,
+        Measure::L2,
+        GainRule::Minimal,
+        1.0,
+        vec![0.0, 0.0],
+        1.0,
+    );
     let rate = model.certified_rate();
     assert!(rate >= 1.0 - 1e-12);
     // |A + U|_2^2 = 100^2 + 1 for A + U = [[-1, 100], [-100, -1]].
@@ -420,7 +427,10 @@ fn controlled_field_is_not_contracting_but_converges() {
         assert!(traj.converged(), "from {start}");
         for i in 1..traj.len() {
             let (a, b) = (traj.position(i - 1)[0].abs(), traj.position(i)[0].abs());
-            assert!(b <= a * (1.0 - dt) * (1.0 + 1e-12), "from {start}, step {i}");
+            assert!(
+                b <= a * (1.0 - dt) * (1.0 + 1e-12),
+                "from {start}, step {i}"
+            );
         }
     }
 }

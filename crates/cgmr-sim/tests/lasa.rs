@@ -7,10 +7,11 @@
 
 use std::path::PathBuf;
 
+use cgmr_core::{Outcome, RolloutConfig, VectorField, rollout};
 use cgmr_data::Demonstration;
 use cgmr_data::lasa::{SINGLE_PATTERN, load_motion};
 use cgmr_gmm::EmConfig;
-use cgmr_sim::{CgmrConfig, CgmrModel, GmrField, Outcome, RolloutConfig, VectorField, rollout};
+use cgmr_sim::{CgmrConfig, CgmrModel, GmrField};
 
 fn lasa_dir(test: &str) -> Option<PathBuf> {
     if let Some(dir) = std::env::var_os("CGMR_LASA_DIR") {

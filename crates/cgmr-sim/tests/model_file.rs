@@ -1,8 +1,42 @@
-//! Models survive a save/load round trip exactly, and hostile files are rejected.
+//! Models survive a save/load round trip exactly; hostile files are rejected with typed
+//! errors, and a mutated file that loads is a model whose rollouts converge.
 
-use cgmr_core::CoreError;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::time::{Duration, Instant};
+
+use cgmr_core::{CoreError, RolloutConfig};
 use cgmr_data::Demonstration;
-use cgmr_sim::{CgmrConfig, CgmrModel, RolloutConfig, SimError};
+use cgmr_region::RegionError;
+use cgmr_sim::{CgmrConfig, CgmrModel, SimError};
+
+/// Counts the bytes the current thread allocates (tests run on several threads).
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATED: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATED.with(|c| c.set(c.get().saturating_add(layout.size())));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATED.with(|c| c.set(c.get().saturating_add(new_size)));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn allocated() -> usize {
+    ALLOCATED.with(Cell::get)
+}
 
 fn demos() -> Vec<Demonstration> {
     (0..3)
@@ -78,17 +112,6 @@ fn corrupt_model_bytes_are_typed_errors() {
         CgmrModel::from_bytes(&longer),
         Err(SimError::Gmm(_))
     ));
-    // Flipped bytes never panic; whatever decodes is a valid, stabilised model.
-    let config = RolloutConfig::default();
-    for i in (0..bytes.len()).step_by(3) {
-        let mut flipped = bytes.clone();
-        flipped[i] ^= 0xA5;
-        if let Ok(m) = CgmrModel::from_bytes(&flipped) {
-            assert!(m.certified_rate() > 0.0);
-            let r = m.rollout(&[30.0, 0.0], &config).unwrap();
-            assert!(r.trajectory.positions().iter().all(|v| v.is_finite()));
-        }
-    }
     // Another model kind is refused.
     let mixture = model().gmr().mixture().clone();
     let other = cgmr_gmm::io::to_bytes(&mixture, cgmr_gmm::ModelKind::MIXTURE).unwrap();
@@ -152,4 +175,123 @@ fn learning_rejects_bad_input() {
         }))
     ));
     assert!(model.with_target(vec![0.0, 0.0, 0.0]).is_err());
+}
+
+/// A small deterministic generator (xorshift64) for the mutants.
+struct Mutator(u64);
+
+impl Mutator {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    /// One to three byte changes: a bit flip, an XOR with 0xA5, or a random byte.
+    fn mutate(&mut self, bytes: &[u8]) -> Vec<u8> {
+        let mut out = bytes.to_vec();
+        let changes = 1 + self.next() % 3;
+        for _ in 0..changes {
+            let r = self.next();
+            let at = (r % out.len() as u64) as usize;
+            match (r >> 32) % 3 {
+                0 => out[at] ^= 1 << ((r >> 40) % 8),
+                1 => out[at] ^= 0xA5,
+                _ => out[at] = (r >> 48) as u8,
+            }
+        }
+        out
+    }
+}
+
+/// Issue 11 item 4: seeded mutants of a model file. Each is rejected with an error, or
+/// loads as a model whose rollouts from near and far converge; never a panic, a NaN, a
+/// runaway or a budget error. Decoding allocates at most the file-size limit (the bincode
+/// limit bounds every length prefix) and each mutant takes far less than the hang
+/// detector's 10 s (a normal one takes a few milliseconds: a 1000x margin).
+#[test]
+fn a_mutated_model_file_is_rejected_or_converges() {
+    let model = model();
+    let bytes = model.to_bytes().unwrap();
+    let config = RolloutConfig::default();
+    let starts = [[30.0, 0.0], [-300.0, 500.0], [3.0, 1.0]];
+    let mut mutator = Mutator(0x9E37_79B9_7F4A_7C15);
+    let (mut rejected, mut loaded) = (0, 0);
+    let mut largest_decode = 0;
+    for i in 0..3000 {
+        let mutant = mutator.mutate(&bytes);
+        let clock = Instant::now();
+        let before = allocated();
+        let decoded = CgmrModel::from_bytes(&mutant);
+        largest_decode = largest_decode.max(allocated() - before);
+        match decoded {
+            Err(_) => rejected += 1,
+            Ok(m) => {
+                loaded += 1;
+                let start = &starts[i % starts.len()];
+                let r = m
+                    .rollout(start, &config)
+                    .unwrap_or_else(|e| panic!("mutant {i} loads but its rollout fails: {e}"));
+                assert!(
+                    r.trajectory.converged(),
+                    "mutant {i} loads but its rollout ends {:?} at {:?}",
+                    r.trajectory.outcome(),
+                    r.trajectory.last()
+                );
+            }
+        }
+        assert!(
+            clock.elapsed() < Duration::from_secs(10),
+            "mutant {i} hangs"
+        );
+    }
+    eprintln!(
+        "{rejected} mutants rejected, {loaded} loaded and converged; largest decode allocated {largest_decode} bytes"
+    );
+    assert!(
+        rejected > 100 && loaded > 100,
+        "the mutants should exercise both paths"
+    );
+    assert!(largest_decode <= cgmr_gmm::io::SIZE_LIMIT + (1 << 20));
+}
+
+/// Issue 11 item 11: a validation failure in a file keeps its typed cause.
+#[test]
+fn validation_failures_in_a_file_keep_their_cause() {
+    let model = model();
+    let bytes = model.to_bytes().unwrap();
+    let replace = |value: f64, with: f64| -> Vec<u8> {
+        let (from, to) = (value.to_le_bytes(), with.to_le_bytes());
+        let hits: Vec<usize> = (0..bytes.len() - 7)
+            .filter(|&i| bytes[i..i + 8] == from)
+            .collect();
+        assert_eq!(hits.len(), 1, "{value} should occur once in the file");
+        let mut out = bytes.clone();
+        out[hits[0]..hits[0] + 8].copy_from_slice(&to);
+        out
+    };
+    let alpha = model.area().alpha();
+    assert!(matches!(
+        CgmrModel::from_bytes(&replace(alpha, -0.5)),
+        Err(SimError::Region(RegionError::InvalidAlpha { .. }))
+    ));
+    let gamma = model.activation().gamma;
+    assert!(matches!(
+        CgmrModel::from_bytes(&replace(gamma, f64::NAN)),
+        Err(SimError::Core(CoreError::InvalidParameter {
+            parameter: "gamma",
+            ..
+        }))
+    ));
+    let t_max = model.activation().t_max;
+    assert!(matches!(
+        CgmrModel::from_bytes(&replace(t_max, 1e300)),
+        Err(SimError::OutOfRange { .. })
+    ));
+    let rate = model.gains().config().rate();
+    assert!(matches!(
+        CgmrModel::from_bytes(&replace(rate, -1.0)),
+        Err(SimError::Contraction(_))
+    ));
 }

@@ -204,8 +204,14 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
             .classify(x, self.scratch.gmr.log_densities(), &self.ball);
         let mut omega = if self.switched { 1.0 } else { self.omega };
         let responsibilities = self.scratch.gmr.responsibilities();
-        self.steering
-            .combine(&model.gmr, &model.gains, x, omega, responsibilities, velocity);
+        self.steering.combine(
+            &model.gmr,
+            &model.gains,
+            x,
+            omega,
+            responsibilities,
+            velocity,
+        );
         if !self.switched
             && let Some(stall_speed) = model.activation.stall_speed
         {
@@ -218,8 +224,14 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
                 self.switched = true;
                 self.stalled = true;
                 omega = 1.0;
-                self.steering
-                    .combine(&model.gmr, &model.gains, x, omega, responsibilities, velocity);
+                self.steering.combine(
+                    &model.gmr,
+                    &model.gains,
+                    x,
+                    omega,
+                    responsibilities,
+                    velocity,
+                );
             }
         }
         self.held_omega = omega;

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use cgmr_contraction::GainConfigBuilder;
-use cgmr_gmm::io::{self, ModelKind};
 use cgmr_gmm::Gmr;
+use cgmr_gmm::io::{self, ModelKind};
 use cgmr_region::{AreaParts, DemonstrationArea};
 use serde::{Deserialize, Serialize};
 
@@ -65,7 +65,10 @@ impl CgmrModel {
     /// # Errors
     /// [`SimError::Gmm`] if encoding fails or exceeds the size limit.
     pub fn to_bytes(&self) -> Result<Vec<u8>, SimError> {
-        Ok(io::to_bytes(&ModelParameters::from(self.clone()), MODEL_KIND)?)
+        Ok(io::to_bytes(
+            &ModelParameters::from(self.clone()),
+            MODEL_KIND,
+        )?)
     }
 
     /// Decodes and revalidates a model; a corrupt or hostile file gives an error.
@@ -84,7 +87,11 @@ impl CgmrModel {
     /// # Errors
     /// As [`CgmrModel::to_bytes`], and I/O errors.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), SimError> {
-        Ok(io::save(path, &ModelParameters::from(self.clone()), MODEL_KIND)?)
+        Ok(io::save(
+            path,
+            &ModelParameters::from(self.clone()),
+            MODEL_KIND,
+        )?)
     }
 
     /// Loads a model from a file (at most [`io::SIZE_LIMIT`] bytes are read).

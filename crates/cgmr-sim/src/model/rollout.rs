@@ -116,7 +116,15 @@ fn drive<M: Deref<Target = CgmrModel>>(
         let switched_before = controller.is_switched();
         let sample = controller.tick_unchecked(&x, h, &mut velocity);
         if sample.switched && !switched_before && last_step.is_none() {
-            last_step = Some(cap_after_switch(&controller, &x, tolerance, n, 0, substeps, config)?);
+            last_step = Some(cap_after_switch(
+                &controller,
+                &x,
+                tolerance,
+                n,
+                0,
+                substeps,
+                config,
+            )?);
         }
         let done = if distance(&x, &target) <= tolerance {
             Some(Outcome::Converged)
@@ -160,7 +168,13 @@ fn drive<M: Deref<Target = CgmrModel>>(
             });
             if !x.iter().all(|v| v.is_finite()) {
                 if !kept {
-                    record(&mut rollout, sample.time, &previous, sample.omega, sample.region);
+                    record(
+                        &mut rollout,
+                        sample.time,
+                        &previous,
+                        sample.omega,
+                        sample.region,
+                    );
                 }
                 break 'run Outcome::Diverged;
             }
