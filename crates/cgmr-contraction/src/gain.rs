@@ -366,9 +366,13 @@ pub fn literal_algorithm_1(
 /// Diagonal gains for `K` matrices at once (the GMR's `A^k`), with the certificate
 /// `max_k mu(A^k + U^k) <= -rate`.
 ///
-/// Because `mu(sum_k h_k M_k) <= sum_k h_k mu(M_k)` for convex weights `h_k`, the
-/// controlled Jacobian `sum_k h_k(x) (A^k + U^k)` has measure at most the certificate at
-/// every `x`: `-certificate()` is the guaranteed contraction rate.
+/// Because `mu(sum_k h_k M_k) <= sum_k h_k mu(M_k)` for convex weights `h_k`, every convex
+/// combination `sum_k h_k (A^k + U^k)` has measure at most the certificate. That matrix is
+/// the Jacobian of the auxiliary system `ydot = sum_k h_k(x(t)) (A^k + U^k)(y - x*)` with
+/// the weights frozen along a trajectory `x(t)`, not of the controlled field itself (whose
+/// Jacobian has the extra terms `sum_k (A^k + U^k)(x - x*) grad h_k(x)^T`): so
+/// `-certificate()` is the guaranteed rate at which every trajectory converges to `x*`
+/// (partial contraction), in the norm of the measure.
 ///
 /// Deserialisation checks the shape, that gains are finite and `<= 0`, and that the
 /// certificate is the maximum of the stored measures and `<= -rate`.
