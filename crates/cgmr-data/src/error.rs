@@ -92,6 +92,22 @@ pub enum CsvProblem {
     },
     /// The header is followed by no data rows.
     NoData,
+    /// The line is not valid UTF-8.
+    NotUtf8 {
+        /// One-based byte of the line where the invalid sequence starts.
+        byte: usize,
+    },
+    /// The header has more position columns than [`crate::csv::MAX_DIM`].
+    TooManyDimensions {
+        /// The limit.
+        limit: usize,
+    },
+    /// The input holds more numbers than [`crate::csv::MAX_VALUES`] (time stamps,
+    /// positions and velocities together); the line is the first one beyond.
+    TooManyValues {
+        /// The limit.
+        limit: u64,
+    },
     /// A demonstration's samples are invalid; the line is that of the offending sample
     /// (or of the demonstration's first row when the problem is not tied to one sample).
     InvalidDemonstration {
@@ -117,24 +133,42 @@ impl fmt::Display for CsvProblem {
                 found,
             } => write!(
                 f,
-                "header column {} is `{found}`, expected `{expected}`",
-                column + 1
+                "header column {} is `{}`, expected `{}`",
+                column + 1,
+                Escaped(found),
+                Escaped(expected)
             ),
             CsvProblem::NoPositionColumns => write!(f, "header has no position columns x1..xm"),
             CsvProblem::WrongFieldCount { expected, found } => {
                 write!(f, "row has {found} fields, the header has {expected}")
             }
             CsvProblem::BadNumber { column, text } => {
-                write!(f, "field {} `{text}` is not a number", column + 1)
+                write!(
+                    f,
+                    "field {} `{}` is not a number",
+                    column + 1,
+                    Escaped(text)
+                )
             }
             CsvProblem::EmptyDemoId => write!(f, "empty demo id"),
             CsvProblem::DemoReappears { demo, first_line } => write!(
                 f,
-                "demo `{demo}` (started on line {first_line}) reappears after another demo"
+                "demo `{}` (started on line {first_line}) reappears after another demo",
+                Escaped(demo)
             ),
             CsvProblem::NoData => write!(f, "no data rows after the header"),
+            CsvProblem::NotUtf8 { byte } => {
+                write!(f, "not valid UTF-8 (from byte {byte} of the line)")
+            }
+            CsvProblem::TooManyDimensions { limit } => {
+                write!(f, "header has more than {limit} position columns")
+            }
+            CsvProblem::TooManyValues { limit } => write!(
+                f,
+                "more than {limit} numbers (time stamps, positions and velocities) in the input"
+            ),
             CsvProblem::InvalidDemonstration { demo, source } => {
-                write!(f, "demo `{demo}`: {source}")
+                write!(f, "demo `{}`: {source}", Escaped(demo))
             }
         }
     }
@@ -177,24 +211,25 @@ pub enum MatProblem {
         /// The claimed byte count.
         bytes: u32,
     },
-    /// A compressed element inflates to more than the reader's cap.
-    InflatedTooLarge {
-        /// The cap on inflated bytes for the whole file.
+    /// Decoding the input needs more memory than its budget
+    /// ([`crate::mat5::memory_budget`]): inflated data and decoded values together.
+    OverBudget {
+        /// The budget of this input, in bytes.
         limit: u64,
     },
     /// A compressed element is not a valid zlib stream.
     BadCompression,
+    /// A compressed element holds bytes after the end of its zlib stream.
+    TrailingCompressedBytes {
+        /// The number of unused bytes.
+        bytes: u64,
+    },
     /// A compressed element inside a compressed element.
     NestedCompression,
     /// Arrays nest deeper than the reader's limit.
     TooDeep {
         /// The depth limit.
         limit: usize,
-    },
-    /// Decoded numbers exceed the reader's cap.
-    TooManyValues {
-        /// The cap on decoded numbers for the whole file.
-        limit: u64,
     },
     /// An array class this reader does not handle (only double, cell and struct).
     UnsupportedClass {
@@ -251,15 +286,16 @@ impl fmt::Display for MatProblem {
             MatProblem::BadSmallElement { bytes } => {
                 write!(f, "small data element claims {bytes} bytes (at most 4)")
             }
-            MatProblem::InflatedTooLarge { limit } => {
-                write!(f, "compressed data inflates to more than {limit} bytes")
-            }
+            MatProblem::OverBudget { limit } => write!(
+                f,
+                "decoding needs more than the {limit} bytes of memory allowed for this input"
+            ),
             MatProblem::BadCompression => write!(f, "corrupt zlib stream"),
+            MatProblem::TrailingCompressedBytes { bytes } => {
+                write!(f, "{bytes} bytes after the end of the zlib stream")
+            }
             MatProblem::NestedCompression => write!(f, "compressed element inside compressed data"),
             MatProblem::TooDeep { limit } => write!(f, "arrays nested deeper than {limit}"),
-            MatProblem::TooManyValues { limit } => {
-                write!(f, "more than {limit} numbers in the file")
-            }
             MatProblem::UnsupportedClass { class } => write!(
                 f,
                 "unsupported array class {class} (only double, cell and struct are read)"
@@ -438,7 +474,7 @@ pub enum DataError {
         problem: MatProblem,
     },
     /// A name that is not one of [`crate::lasa::MOTIONS`].
-    #[error("unknown LASA motion `{name}`")]
+    #[error("unknown LASA motion `{}`", Escaped(name))]
     UnknownMotion {
         /// The name given.
         name: String,
@@ -464,6 +500,23 @@ pub enum DataError {
         #[source]
         source: Box<DataError>,
     },
+}
+
+/// Text from the input shown in a message: control characters (a stray `\r`, a NUL,
+/// an escape sequence) are written escaped, so a message is always one clean line.
+struct Escaped<'a>(&'a str);
+
+impl fmt::Display for Escaped<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for c in self.0.chars() {
+            if c.is_control() {
+                write!(f, "{}", c.escape_default())?;
+            } else {
+                write!(f, "{c}")?;
+            }
+        }
+        Ok(())
+    }
 }
 
 fn show_path(path: Option<&Path>) -> String {

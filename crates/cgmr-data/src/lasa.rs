@@ -119,7 +119,7 @@ pub fn load_motion(dir: impl AsRef<Path>, name: &str) -> Result<LasaMotion, Data
 /// [`DataError::LasaDemonstration`] if a demonstration fails validation; all name the file.
 pub fn load_file(path: impl AsRef<Path>) -> Result<LasaMotion, DataError> {
     let path = path.as_ref();
-    let bytes = mat5::read_bounded(path, mat5::MAX_FILE_BYTES)?;
+    let bytes = crate::bounded_read::read_bounded(path, mat5::MAX_FILE_BYTES)?;
     let file = mat5::parse_bytes(&bytes, Some(path))?;
     let name = path
         .file_stem()

@@ -28,6 +28,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod bounded_read;
 pub mod csv;
 mod demonstration;
 mod error;

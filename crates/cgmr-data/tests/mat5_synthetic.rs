@@ -3,7 +3,7 @@
 mod common;
 
 use cgmr_data::lasa;
-use cgmr_data::mat5::{self, MAX_DEPTH, MAX_INFLATED_BYTES, MAX_VALUES, MatValue};
+use cgmr_data::mat5::{self, MAX_DECODED_BYTES, MAX_DEPTH, MatValue, memory_budget};
 use cgmr_data::{DataError, LasaItem, LasaProblem, MatProblem};
 use common::*;
 use proptest::prelude::*;
@@ -216,8 +216,8 @@ fn hostile_lengths_are_rejected_without_allocating() {
 }
 
 #[test]
-fn a_zip_bomb_stops_at_the_inflate_cap() {
-    let zeros = vec![0u8; (MAX_INFLATED_BYTES + 1) as usize];
+fn a_zip_bomb_stops_at_the_memory_budget() {
+    let zeros = vec![0u8; (MAX_DECODED_BYTES / 4) as usize];
     let bytes = with_header(&compressed(&zeros));
     drop(zeros);
     assert!(
@@ -225,16 +225,12 @@ fn a_zip_bomb_stops_at_the_inflate_cap() {
         "the bomb should be small: {}",
         bytes.len()
     );
-    assert!(matches!(
+    let budget = memory_budget(bytes.len());
+    assert!(budget < 64 << 20, "{budget}");
+    assert_eq!(
         mat_problem(&bytes),
-        (
-            128,
-            None,
-            MatProblem::InflatedTooLarge {
-                limit: MAX_INFLATED_BYTES
-            }
-        )
-    ));
+        (128, None, MatProblem::OverBudget { limit: budget })
+    );
 }
 
 #[test]
@@ -320,20 +316,29 @@ fn huge_dimensions_fail_on_the_missing_input() {
 }
 
 #[test]
-fn too_many_values_in_total_are_refused() {
-    let half = (MAX_VALUES / 2 + 1) as usize;
+fn values_beyond_the_budget_are_refused_in_total() {
+    // Two compressed arrays of one-byte integers: each decodes to 8 bytes per value, and
+    // together (not each alone) they exceed the budget of this small file.
+    let values = 96 << 10;
     let m = |name| {
-        matrix_of(&[
+        compressed(&matrix_of(&[
             flags(6, 0),
-            dims_element(&[1, half as i32]),
+            dims_element(&[1, values as i32]),
             name_element(name),
-            element(MI_UINT8, &vec![1; half]),
-        ])
+            element(MI_UINT8, &vec![1; values]),
+        ]))
     };
-    let bytes = with_header(&[m("a"), m("b")].concat());
+    let one = with_header(&m("a"));
+    assert!(mat5::parse(&one).is_ok());
+    let two = with_header(&[m("a"), m("b")].concat());
+    let budget = memory_budget(two.len());
+    assert!(
+        (8 * values as u64) < budget && (16 * values as u64) > budget,
+        "{budget}"
+    );
     assert!(matches!(
-        mat_problem(&bytes),
-        (_, None, MatProblem::TooManyValues { limit: MAX_VALUES })
+        mat_problem(&two),
+        (_, Some(_), MatProblem::OverBudget { limit }) if limit == budget
     ));
 }
 
