@@ -430,6 +430,14 @@ pub enum DataError {
     /// A subsampling step of zero.
     #[error("subsampling step must be at least 1")]
     ZeroStep,
+    /// A setting (of [`crate::synthetic::SyntheticConfig`]) outside its valid range.
+    #[error("invalid setting `{setting}`: {reason}")]
+    InvalidSetting {
+        /// The setting's name.
+        setting: &'static str,
+        /// What it must be.
+        reason: &'static str,
+    },
     /// An empty list of demonstrations where at least one is needed.
     #[error("no demonstrations")]
     NoDemonstrations,
@@ -473,11 +481,39 @@ pub enum DataError {
         /// What is wrong.
         problem: MatProblem,
     },
+    /// Values that [`crate::mat5::encode`] cannot write.
+    #[error("cannot encode as a MAT-file: {reason}")]
+    CannotEncode {
+        /// What is inconsistent or too large.
+        reason: &'static str,
+    },
     /// A name that is not one of [`crate::lasa::MOTIONS`].
     #[error("unknown LASA motion `{}`", Escaped(name))]
     UnknownMotion {
         /// The name given.
         name: String,
+    },
+    /// No LASA folder was named and the cache holds no motion file.
+    #[error("LASA dataset not found: name a folder, set {}, or put the .mat files in {}", crate::lasa::DIR_ENV_VAR, show_cache(cache.as_deref()))]
+    LasaNotFound {
+        /// The cache searched ([`crate::lasa::cache_dir`]), if there is one.
+        cache: Option<PathBuf>,
+    },
+    /// A named LASA folder does not exist.
+    #[error("LASA folder {} (from {origin}) does not exist", dir.display())]
+    LasaDirMissing {
+        /// The folder.
+        dir: PathBuf,
+        /// Who named it.
+        origin: crate::lasa::LasaDirSource,
+    },
+    /// A motion's file is not in the LASA folder.
+    #[error("LASA file {}.mat not found in {}", Escaped(motion), dir.display())]
+    LasaFileMissing {
+        /// The motion.
+        motion: String,
+        /// The folder searched.
+        dir: PathBuf,
     },
     /// A valid MAT-file that does not have the LASA layout.
     #[error("{}: {item} {problem}", show_path(path.as_deref()))]
@@ -523,6 +559,13 @@ fn show_path(path: Option<&Path>) -> String {
     match path {
         Some(path) => path.display().to_string(),
         None => "<input>".to_owned(),
+    }
+}
+
+fn show_cache(cache: Option<&Path>) -> String {
+    match cache {
+        Some(cache) => cache.display().to_string(),
+        None => "a cache folder (set CGMR_LASA_CACHE)".to_owned(),
     }
 }
 

@@ -32,10 +32,13 @@ mod bounded_read;
 pub mod csv;
 mod demonstration;
 mod error;
+mod joint;
 pub mod lasa;
 pub mod mat5;
+pub mod synthetic;
 
 pub use csv::{NamedDemonstration, parse_csv, read_csv, write_csv};
 pub use demonstration::Demonstration;
 pub use error::{Array, CsvProblem, DataError, Field, LasaItem, LasaProblem, MatProblem};
+pub use joint::{common_dim, joint_matrix};
 pub use lasa::{LasaMotion, load_file, load_motion};

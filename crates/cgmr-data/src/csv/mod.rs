@@ -30,6 +30,7 @@ use std::path::Path;
 use crate::bounded_read::read_bounded;
 use crate::demonstration::Demonstration;
 use crate::error::DataError;
+use crate::joint::common_dim;
 
 /// Largest file [`read_csv`] accepts.
 pub const MAX_FILE_BYTES: u64 = 256 << 20;
@@ -77,14 +78,7 @@ pub fn parse_csv(text: &str) -> Result<Vec<NamedDemonstration>, DataError> {
 /// [`DataError::NoDemonstrations`] for an empty slice, [`DataError::MixedDimensions`] if
 /// the dimensions differ, [`DataError::Io`] if writing fails.
 pub fn write_csv(demos: &[Demonstration], mut writer: impl Write) -> Result<(), DataError> {
-    let dim = demos.first().ok_or(DataError::NoDemonstrations)?.dim();
-    if let Some((index, demo)) = demos.iter().enumerate().find(|(_, d)| d.dim() != dim) {
-        return Err(DataError::MixedDimensions {
-            index,
-            expected: dim,
-            found: demo.dim(),
-        });
-    }
+    let dim = common_dim(demos)?;
     let io = |source| DataError::Io { path: None, source };
     let mut header = String::from("demo,t");
     for prefix in ["x", "v"] {

@@ -18,10 +18,12 @@
 mod budget;
 mod decode;
 mod element;
+mod encode;
 
 use std::path::{Path, PathBuf};
 
 pub use budget::memory_budget;
+pub use encode::encode;
 
 use crate::bounded_read::read_bounded;
 use crate::error::{DataError, MatProblem};

@@ -1,4 +1,5 @@
-//! Test helpers: locating the (never committed) LASA files and a tiny MAT-file writer.
+//! Test helpers: locating the (never committed) LASA files, and the pieces of MAT-files
+//! (tags, flags, dimensions) for building malformed ones by hand.
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
 use std::io::Write;
@@ -8,25 +9,19 @@ use cgmr_data::mat5::MatValue;
 use flate2::Compression;
 use flate2::write::ZlibEncoder;
 
-/// The LASA directory, or `None` (after saying so on stderr) when it is absent and CI is
-/// unset. Under CI a missing dataset fails the test.
+/// The LASA directory ([`cgmr_data::lasa::find_dir`]: `CGMR_LASA_DIR`, then the cache),
+/// or `None` after saying so on stderr. Under CI (env `CI`) a missing dataset fails the test.
 pub fn lasa_dir(test: &str) -> Option<PathBuf> {
-    let dir = match std::env::var_os("CGMR_LASA_DIR") {
-        Some(dir) => PathBuf::from(dir),
-        None => {
-            let fallback =
-                PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets/lasa");
-            if fallback.is_dir() {
-                fallback
-            } else if std::env::var_os("CI").is_some() {
-                panic!("LASA dataset not found (set CGMR_LASA_DIR); CI is set, so {test} fails");
-            } else {
-                eprintln!("LASA dataset not found (set CGMR_LASA_DIR); skipping {test}");
-                return None;
-            }
+    match cgmr_data::lasa::find_dir(None) {
+        Ok(found) => Some(found.path),
+        Err(error) if std::env::var_os("CI").is_some() => {
+            panic!("{error}; CI is set, so {test} fails")
         }
-    };
-    Some(dir)
+        Err(error) => {
+            eprintln!("{error}; skipping {test}");
+            None
+        }
+    }
 }
 
 pub const MI_INT8: u32 = 1;
@@ -92,49 +87,10 @@ pub fn matrix_of(parts: &[Vec<u8>]) -> Vec<u8> {
     element(MI_MATRIX, &parts.concat())
 }
 
-/// Encodes `value` as an miMATRIX element named `name`.
+/// Encodes `value` as an miMATRIX element named `name` (the library's writer, without
+/// the file header).
 pub fn matrix(name: &str, value: &MatValue) -> Vec<u8> {
-    let dims = |d: &[usize]| dims_element(&d.iter().map(|&x| x as i32).collect::<Vec<_>>());
-    match value {
-        MatValue::Double { dims: d, data } => {
-            let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
-            matrix_of(&[
-                flags(6, 0),
-                dims(d),
-                name_element(name),
-                element(MI_DOUBLE, &bytes),
-            ])
-        }
-        MatValue::Cell { dims: d, items } => {
-            let mut parts = vec![flags(1, 0), dims(d), name_element(name)];
-            parts.extend(items.iter().map(|item| matrix("", item)));
-            matrix_of(&parts)
-        }
-        MatValue::Struct { dims: d, fields } => {
-            let length = fields.iter().map(|(n, _)| n.len() + 1).max().unwrap_or(1);
-            let mut names = Vec::new();
-            for (n, _) in fields {
-                let mut padded = n.as_bytes().to_vec();
-                padded.resize(length, 0);
-                names.extend_from_slice(&padded);
-            }
-            let mut parts = vec![
-                flags(2, 0),
-                dims(d),
-                name_element(name),
-                small(MI_INT32, &(length as i32).to_le_bytes()),
-                element(MI_INT8, &names),
-            ];
-            let count: usize = d.iter().product();
-            for e in 0..count {
-                for (_, values) in fields {
-                    parts.push(matrix("", &values[e]));
-                }
-            }
-            matrix_of(&parts)
-        }
-        other => panic!("the test writer does not encode {other:?}"),
-    }
+    cgmr_data::mat5::encode(&[(name, value)], false).unwrap()[128..].to_vec()
 }
 
 /// An miCOMPRESSED element holding `inner` (no padding, as MATLAB writes it).
@@ -151,16 +107,8 @@ pub fn compressed(inner: &[u8]) -> Vec<u8> {
 
 /// A whole file of variables, each compressed or not.
 pub fn file(variables: &[(&str, MatValue)], compress: bool) -> Vec<u8> {
-    let mut bytes = header();
-    for (name, value) in variables {
-        let m = matrix(name, value);
-        if compress {
-            bytes.extend_from_slice(&compressed(&m));
-        } else {
-            bytes.extend_from_slice(&m);
-        }
-    }
-    bytes
+    let refs: Vec<(&str, &MatValue)> = variables.iter().map(|(n, v)| (*n, v)).collect();
+    cgmr_data::mat5::encode(&refs, compress).unwrap()
 }
 
 pub fn double(dims: &[usize], data: Vec<f64>) -> MatValue {
@@ -192,9 +140,10 @@ pub fn lasa_demo(times: &[f64], positions: &[f64], velocities: &[f64], dim: usiz
 /// parser instead of being caught by the zlib checksum.
 pub fn uncompressed_copy(bytes: &[u8]) -> Vec<u8> {
     let file = cgmr_data::mat5::parse(bytes).unwrap();
-    let mut out = header();
-    for (name, value) in file.variables() {
-        out.extend_from_slice(&matrix(name, value));
-    }
-    out
+    let refs: Vec<(&str, &MatValue)> = file
+        .variables()
+        .iter()
+        .map(|(n, v)| (n.as_str(), v))
+        .collect();
+    cgmr_data::mat5::encode(&refs, false).unwrap()
 }

@@ -1,10 +1,13 @@
 //! The LASA Handwriting Dataset, loaded from its original `.mat` files at run time.
 //!
 //! The files are licensed and never shipped with this project: point a loader at a
-//! directory holding them (by convention the one named by [`DIR_ENV_VAR`]). Each file holds
+//! directory holding them, or let [`find_dir`] look for one (an explicit folder, then
+//! [`DIR_ENV_VAR`], then the cache [`cache_dir`]). Each file holds
 //! `dt` (1x1 double) and `demos`, a 1x7 cell array of 1x1 structs with fields `pos`
 //! (2x1000, mm), `t` (1x1000, s), `vel` (2x1000, mm/s), `acc` and `dt`. The loader keeps
 //! `t`, `pos` and `vel` exactly as stored (`acc` and the per-demo `dt` are ignored).
+
+mod lookup;
 
 use std::path::Path;
 
@@ -12,8 +15,15 @@ use crate::demonstration::Demonstration;
 use crate::error::{DataError, LasaItem, LasaProblem};
 use crate::mat5::{self, MatFile, MatValue};
 
-/// The environment variable that, by convention, names the directory of LASA `.mat` files.
-pub const DIR_ENV_VAR: &str = "CGMR_LASA_DIR";
+pub use lookup::{
+    CACHE_ENV_VAR, DIR_ENV_VAR, LasaDir, LasaDirSource, cache_dir, check_files, find_dir,
+    find_dir_in,
+};
+
+/// Demonstrations in each file of the published dataset.
+pub const RELEASE_DEMOS: usize = 7;
+/// Samples in each demonstration of the published dataset.
+pub const RELEASE_SAMPLES: usize = 1000;
 
 /// The 30 motions, in the dataset's order (its file names sorted case-insensitively).
 pub const MOTIONS: [&str; 30] = [
@@ -50,42 +60,41 @@ pub const MOTIONS: [&str; 30] = [
 ];
 
 /// The 26 single-pattern motions (every motion but `Multi_Models_*`), in dataset order.
-pub const SINGLE_PATTERN: [&str; 26] = [
-    "Angle",
-    "BendedLine",
-    "CShape",
-    "DoubleBendedLine",
-    "GShape",
-    "heee",
-    "JShape",
-    "JShape_2",
-    "Khamesh",
-    "Leaf_1",
-    "Leaf_2",
-    "Line",
-    "LShape",
-    "NShape",
-    "PShape",
-    "RShape",
-    "Saeghe",
-    "Sharpc",
-    "Sine",
-    "Snake",
-    "Spoon",
-    "Sshape",
-    "Trapezoid",
-    "Worm",
-    "WShape",
-    "Zshape",
-];
+pub const SINGLE_PATTERN: [&str; 26] = pick::<26>(false);
 
-/// The 4 multi-pattern motions, which mix several shapes and starts.
-pub const MULTI_PATTERN: [&str; 4] = [
-    "Multi_Models_1",
-    "Multi_Models_2",
-    "Multi_Models_3",
-    "Multi_Models_4",
-];
+/// The 4 multi-pattern motions (`Multi_Models_1..4`), which mix several shapes and starts.
+pub const MULTI_PATTERN: [&str; 4] = pick::<4>(true);
+
+/// The motions of [`MOTIONS`] that are (or are not) multi-pattern, in order; `N` must be
+/// their count, or compilation fails.
+const fn pick<const N: usize>(multi: bool) -> [&'static str; N] {
+    let mut picked = [""; N];
+    let (mut from, mut to) = (0, 0);
+    while from < MOTIONS.len() {
+        if is_multi_pattern(MOTIONS[from]) == multi {
+            picked[to] = MOTIONS[from];
+            to += 1;
+        }
+        from += 1;
+    }
+    assert!(to == N, "wrong motion count");
+    picked
+}
+
+const fn is_multi_pattern(name: &str) -> bool {
+    let (name, prefix) = (name.as_bytes(), b"Multi_Models_");
+    if name.len() < prefix.len() {
+        return false;
+    }
+    let mut k = 0;
+    while k < prefix.len() {
+        if name[k] != prefix[k] {
+            return false;
+        }
+        k += 1;
+    }
+    true
+}
 
 /// One LASA motion: its demonstrations (7 in the original files).
 #[derive(Debug, Clone, PartialEq)]
@@ -135,6 +144,75 @@ pub fn load_file(path: impl AsRef<Path>) -> Result<LasaMotion, DataError> {
 pub fn parse_motion(name: &str, bytes: &[u8]) -> Result<LasaMotion, DataError> {
     let file = mat5::parse(bytes)?;
     motion_from(&file, name.to_owned(), None)
+}
+
+/// Encodes a motion in the LASA layout (`dt`, and `demos` as a cell of structs with
+/// `pos`, `t`, `vel`, `acc` and `dt`), which [`parse_motion`] reads back exactly. `acc` is
+/// the forward difference of `vel` (last one zero), each demonstration's `dt` its mean
+/// step. For test files and for users' own data in the layout LASA tools expect.
+///
+/// ```
+/// use cgmr_data::{lasa, synthetic::SyntheticConfig};
+///
+/// let demos = SyntheticConfig::default().generate()?;
+/// let motion = lasa::LasaMotion { name: "Made".into(), dt: 0.01, demos };
+/// let bytes = lasa::encode_motion(&motion, true)?;
+/// assert_eq!(lasa::parse_motion("Made", &bytes)?, motion);
+/// # Ok::<(), cgmr_data::DataError>(())
+/// ```
+///
+/// # Errors
+/// [`DataError::NoDemonstrations`] without demonstrations, [`DataError::MixedDimensions`]
+/// if their dimensions differ, [`DataError::InvalidSetting`] for a `dt` that is not
+/// finite and positive, [`DataError::CannotEncode`] beyond the format's sizes.
+pub fn encode_motion(motion: &LasaMotion, compress: bool) -> Result<Vec<u8>, DataError> {
+    let dim = crate::joint::common_dim(&motion.demos)?;
+    if !(motion.dt.is_finite() && motion.dt > 0.0) {
+        return Err(DataError::InvalidSetting {
+            setting: "dt",
+            reason: "must be finite and positive",
+        });
+    }
+    let double = |dims: Vec<usize>, data: Vec<f64>| MatValue::Double { dims, data };
+    let items = motion
+        .demos
+        .iter()
+        .map(|demo| {
+            let n = demo.len();
+            let velocities = demo.velocities();
+            let mut acc = vec![0.0; n * dim];
+            for k in 0..n - 1 {
+                let step = demo.times()[k + 1] - demo.times()[k];
+                for c in 0..dim {
+                    acc[k * dim + c] =
+                        (velocities[(k + 1) * dim + c] - velocities[k * dim + c]) / step;
+                }
+            }
+            let fields = vec![
+                ("pos", double(vec![dim, n], demo.positions().to_vec())),
+                ("t", double(vec![1, n], demo.times().to_vec())),
+                ("vel", double(vec![dim, n], velocities.to_vec())),
+                ("acc", double(vec![dim, n], acc)),
+                (
+                    "dt",
+                    double(vec![1, 1], vec![demo.duration() / (n - 1) as f64]),
+                ),
+            ];
+            MatValue::Struct {
+                dims: vec![1, 1],
+                fields: fields
+                    .into_iter()
+                    .map(|(name, value)| (name.to_owned(), vec![value]))
+                    .collect(),
+            }
+        })
+        .collect::<Vec<_>>();
+    let demos = MatValue::Cell {
+        dims: vec![1, items.len()],
+        items,
+    };
+    let dt = double(vec![1, 1], vec![motion.dt]);
+    mat5::encode(&[("dt", &dt), ("demos", &demos)], compress)
 }
 
 fn motion_from(file: &MatFile, name: String, path: Option<&Path>) -> Result<LasaMotion, DataError> {
