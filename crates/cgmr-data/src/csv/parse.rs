@@ -67,6 +67,15 @@ pub(super) fn parse(
     input: &[u8],
     path: Option<&Path>,
 ) -> Result<Vec<NamedDemonstration>, DataError> {
+    parse_limited(input, path, MAX_VALUES)
+}
+
+/// [`parse`] with the cap on numbers given (so tests can reach it with small inputs).
+pub(super) fn parse_limited(
+    input: &[u8],
+    path: Option<&Path>,
+    max_values: u64,
+) -> Result<Vec<NamedDemonstration>, DataError> {
     let error = |line: usize, problem: CsvProblem| DataError::Csv {
         path: path.map(Path::to_path_buf),
         line,
@@ -130,8 +139,8 @@ pub(super) fn parse(
             numbers.push(value);
         }
         values += layout.values_per_sample();
-        if values > MAX_VALUES {
-            return Err(error(line, CsvProblem::TooManyValues { limit: MAX_VALUES }));
+        if values > max_values {
+            return Err(error(line, CsvProblem::TooManyValues { limit: max_values }));
         }
         if current.as_ref().is_none_or(|b| b.id != id) {
             match started.entry(id.to_owned()) {

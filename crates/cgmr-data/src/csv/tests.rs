@@ -200,3 +200,67 @@ fn read_csv_names_the_file() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn the_number_cap_stops_at_the_first_row_beyond_it() {
+    // 1 + 2 * 2 = 5 numbers per sample: 3 samples fit in 15, the 4th (line 6) does not.
+    let text = b"demo,t,x1,x2\na,0,0,0\n# note\na,1,1,1\na,2,2,2\na,3,3,3\n";
+    assert_eq!(
+        parse::parse_limited(&text[..text.len() - 8], None, 15).unwrap()[0]
+            .demonstration
+            .len(),
+        3
+    );
+    match parse::parse_limited(text, None, 15) {
+        Err(DataError::Csv {
+            line: 6,
+            problem: CsvProblem::TooManyValues { limit: 15 },
+            ..
+        }) => {}
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn too_many_position_columns_are_refused_and_the_widest_header_is_read() {
+    let header = |dim: usize| {
+        let mut h = String::from("demo,t");
+        for c in 1..=dim {
+            h.push_str(&format!(",x{c}"));
+        }
+        for c in 1..=dim {
+            h.push_str(&format!(",v{c}"));
+        }
+        h
+    };
+    let zeros = |n: usize| vec!["0"; n].join(",");
+    let widest = format!(
+        "{}\na,0,{}\na,1,{}\n",
+        header(MAX_DIM),
+        zeros(2 * MAX_DIM),
+        zeros(2 * MAX_DIM)
+    );
+    assert_eq!(parse_csv(&widest).unwrap()[0].demonstration.dim(), MAX_DIM);
+    assert!(matches!(
+        csv_error(&header(MAX_DIM + 1)),
+        (1, CsvProblem::TooManyDimensions { limit: MAX_DIM })
+    ));
+    // A header of a million columns is refused without a list as long as the line.
+    let long = format!("demo,t,x1,{}", vec!["v1"; 1_000_000].join(","));
+    assert!(matches!(
+        csv_error(&long),
+        (1, CsvProblem::BadHeaderColumn { column: 4, .. })
+    ));
+}
+
+#[test]
+fn messages_show_at_most_an_excerpt_of_the_input() {
+    let long_id = "d".repeat(10_000);
+    let text = format!("demo,t,x1\n{long_id},0,1\n{long_id},1,1\nb,0,1\nb,1,1\n{long_id},2,1\n");
+    let message = parse_csv(&text).unwrap_err().to_string();
+    assert!(message.len() < 200, "{message}");
+    assert!(
+        message.contains("ddd...") && message.contains("line 6"),
+        "{message}"
+    );
+}

@@ -5,6 +5,9 @@
 use std::io::Write;
 use std::path::PathBuf;
 
+pub mod measure;
+pub mod mutate;
+
 use cgmr_data::mat5::MatValue;
 use flate2::Compression;
 use flate2::write::ZlibEncoder;
