@@ -7,6 +7,7 @@ use cgmr_data::lasa::{MULTI_PATTERN, SINGLE_PATTERN};
 use cgmr_eval::{BenchConfig, BenchError, BenchOutput, BenchReport, Method, Summary};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::fetch_lasa::{self, ARCHIVE_URL, FetchError, Source};
 use crate::figures::{self, Fig4Panel, QuantileRow};
 use crate::lasa_dir::{self, LasaDirError};
 
@@ -31,9 +32,16 @@ pub const OUTPUTS: [&str; 8] = [
 /// Options of `cargo xtask bench-lasa` (defaults: the protocol's).
 #[derive(Debug, clap::Args)]
 pub struct BenchLasaArgs {
-    /// Folder of the LASA `.mat` files (else `CGMR_LASA_DIR`, else `datasets/lasa/`).
+    /// Folder of the LASA `.mat` files (else `CGMR_LASA_DIR`, else `datasets/lasa/`,
+    /// which is downloaded into when nothing is found).
     #[arg(long, value_name = "DIR")]
     pub data: Option<PathBuf>,
+    /// Never download: fail when no LASA folder is found.
+    #[arg(long)]
+    pub no_fetch: bool,
+    /// Archive to download when no LASA folder is found.
+    #[arg(long, default_value = ARCHIVE_URL, hide = true)]
+    pub fetch_url: String,
     /// Comma-separated motions (default: the 26 single-pattern ones).
     #[arg(long, value_delimiter = ',', value_name = "NAMES")]
     pub motions: Vec<String>,
@@ -77,6 +85,9 @@ pub enum BenchLasaError {
     /// No usable data folder or a missing motion file.
     #[error(transparent)]
     Data(#[from] LasaDirError),
+    /// No data folder, and downloading one failed.
+    #[error("LASA dataset not found, and downloading it failed: {0}")]
+    Fetch(#[from] FetchError),
     /// Writing an output failed.
     #[error("{action} {}: {source}", path.display())]
     Io {
@@ -146,7 +157,7 @@ pub fn config_from(args: &BenchLasaArgs) -> Result<BenchConfig, BenchError> {
 /// [`BenchLasaError`], one line.
 pub fn run(args: &BenchLasaArgs) -> Result<(), BenchLasaError> {
     let config = config_from(args)?;
-    let dir = lasa_dir::resolve(args.data.as_deref())?;
+    let dir = dataset_dir(args, lasa_dir::env_dir().as_deref(), &lasa_dir::cache_dir())?;
     lasa_dir::check_files(&dir, config.motions())?;
     let data = config.load_motions(&dir)?;
     let out = args
@@ -168,6 +179,34 @@ pub fn run(args: &BenchLasaArgs) -> Result<(), BenchLasaError> {
     write_outputs(&output, &table, &out, !args.no_figures)?;
     println!("wrote {}", out.display());
     Ok(())
+}
+
+/// The LASA folder: found by the lookup (`--data`, then `env_dir`, the value of
+/// `CGMR_LASA_DIR`, then `cache`), or, when nothing is found and `--no-fetch` is not given,
+/// downloaded into `cache` (all 30 motions, each checked by the strict reader and against
+/// the release's checksums).
+///
+/// # Errors
+/// [`BenchLasaError::Data`] when nothing is found and fetching is off (or a named folder
+/// does not exist), [`BenchLasaError::Fetch`] when the download fails.
+pub fn dataset_dir(
+    args: &BenchLasaArgs,
+    env_dir: Option<&Path>,
+    cache: &Path,
+) -> Result<PathBuf, BenchLasaError> {
+    match lasa_dir::find_in(args.data.as_deref(), env_dir, cache) {
+        Ok(found) => Ok(found.path),
+        Err(LasaDirError(cgmr_data::DataError::LasaNotFound { .. })) if !args.no_fetch => {
+            eprintln!(
+                "LASA dataset not found (not in --data, CGMR_LASA_DIR or {}): downloading it there",
+                cache.display()
+            );
+            let fetched = fetch_lasa::fetch(Source::Url(&args.fetch_url), cache, true)?;
+            fetched.report();
+            Ok(fetched.dest)
+        }
+        Err(error) => Err(error.into()),
+    }
 }
 
 fn io<'p>(
@@ -363,6 +402,60 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("`runs`"), "{err}");
+    }
+
+    #[test]
+    fn without_data_it_downloads_into_the_cache_unless_told_not_to() {
+        use crate::fetch_lasa::testing::{release_like, scratch_dir, serve_once, upstream_zip};
+        let root = scratch_dir("bench-auto");
+        let cache = root.join("datasets/lasa");
+        // --no-fetch: the clear message, nothing created.
+        let err = dataset_dir(&parse(&["--no-fetch"]), None, &cache)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.starts_with("LASA dataset not found (not in --data, CGMR_LASA_DIR or the cache ")
+                && err.contains("run `cargo xtask fetch-lasa`"),
+            "{err}"
+        );
+        assert!(!cache.exists());
+        // Offline: the download fails with its one-line message, nothing installed.
+        let offline = parse(&["--fetch-url", "http://127.0.0.1:9/master.zip"]);
+        let err = dataset_dir(&offline, None, &cache).unwrap_err().to_string();
+        assert!(
+            err.starts_with("LASA dataset not found, and downloading it failed: downloading http://127.0.0.1:9/master.zip failed: ")
+                && err.contains("--from FILE.zip")
+                && !err.contains('\n'),
+            "{err}"
+        );
+        assert!(!cache.join("Angle.mat").exists());
+        // An archive lacking motions is refused whole.
+        let url = serve_once(upstream_zip(&[("Angle", release_like(0))]));
+        let err = dataset_dir(&parse(&["--fetch-url", &url]), None, &cache)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("lacks 29 of the 30 LASA motions"), "{err}");
+        assert!(!cache.join("Angle.mat").exists());
+        // A complete archive (made-up files in the published layout) is installed, then found.
+        let files: Vec<(&str, Vec<u8>)> = cgmr_data::lasa::MOTIONS
+            .iter()
+            .enumerate()
+            .map(|(k, m)| (*m, release_like(k as u64)))
+            .collect();
+        let url = serve_once(upstream_zip(&files));
+        let dir = dataset_dir(&parse(&["--fetch-url", &url]), None, &cache).unwrap();
+        assert_eq!(dir, cache);
+        assert_eq!(fs::read(cache.join("Zshape.mat")).unwrap(), files[29].1);
+        // The next run finds the cache and does not download (nothing serves the URL).
+        let again = parse(&["--fetch-url", "http://127.0.0.1:9/master.zip"]);
+        assert_eq!(dataset_dir(&again, None, &cache).unwrap(), cache);
+        // A named folder wins, and one that does not exist is an error, never a download.
+        let missing = root.join("nope");
+        let err = dataset_dir(&offline, Some(&missing), &cache)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("(from CGMR_LASA_DIR) does not exist"), "{err}");
+        fs::remove_dir_all(root).unwrap();
     }
 
     #[test]

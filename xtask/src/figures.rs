@@ -1693,23 +1693,16 @@ mod tests {
         }
     }
 
-    /// The LASA directory, or `None` (with a note) when it is absent outside CI.
+    /// The LASA directory (the one lookup: `CGMR_LASA_DIR`, then the cache), or `None`
+    /// (with a note) when it is absent outside CI.
     fn lasa_dir(test: &str) -> Option<PathBuf> {
-        let dir = match std::env::var_os(cgmr_data::lasa::DIR_ENV_VAR) {
-            Some(dir) => PathBuf::from(dir),
-            // xtask sits one level below the workspace root, the crates two.
-            None => Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/datasets/lasa"),
-        };
-        if dir.is_dir() {
-            Some(dir)
-        } else if std::env::var_os("CI").is_some() {
-            panic!(
-                "LASA dataset not found at {} (set CGMR_LASA_DIR)",
-                dir.display()
-            );
-        } else {
-            eprintln!("LASA dataset not found (set CGMR_LASA_DIR); skipping {test}");
-            None
+        match crate::lasa_dir::resolve(None) {
+            Ok(dir) => Some(dir),
+            Err(error) if std::env::var_os("CI").is_some() => panic!("{error}"),
+            Err(error) => {
+                eprintln!("{error}; skipping {test}");
+                None
+            }
         }
     }
 

@@ -1,39 +1,39 @@
-//! Where the LASA `.mat` files are: `--data`, then `CGMR_LASA_DIR`, then the ignored cache
-//! `datasets/lasa/` that `cargo xtask fetch-lasa` fills.
+//! Where the LASA `.mat` files are for the xtask commands: `cgmr_data`'s lookup (`--data`,
+//! then `CGMR_LASA_DIR`, then the cache, `datasets/lasa/` in this workspace), with how to
+//! get the data added to every "not found" message.
 
 use std::path::{Path, PathBuf};
 
-use cgmr_data::lasa::DIR_ENV_VAR;
+use cgmr_data::DataError;
+use cgmr_data::lasa::{self, DIR_ENV_VAR, LasaDir, LasaDirSource};
 
-/// The cache folder, relative to the workspace root (git-ignored).
+/// The cache folder relative to the workspace root (git-ignored), unless
+/// `CGMR_LASA_CACHE` moves it.
 pub const CACHE_DIR: &str = "datasets/lasa";
 
 /// How to get the data, appended to every "not found" message.
-const HOW_TO_GET: &str = "set --data or CGMR_LASA_DIR, or run `cargo xtask fetch-lasa`";
+pub const HOW_TO_GET: &str = "set --data or CGMR_LASA_DIR, or run `cargo xtask fetch-lasa`";
 
-/// Why no usable LASA folder was found.
+/// No usable LASA folder, or a missing motion file: the library's error, with the hint.
 #[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum LasaDirError {
-    /// None of the three places holds a folder.
-    #[error("LASA dataset not found ({HOW_TO_GET})")]
-    NotFound,
-    /// An explicitly named folder does not exist.
-    #[error("LASA folder {} (from {origin}) does not exist ({HOW_TO_GET})", dir.display())]
-    MissingDir {
-        /// The folder.
-        dir: PathBuf,
-        /// `--data` or `CGMR_LASA_DIR`.
-        origin: &'static str,
-    },
-    /// A requested motion's file is not in the folder.
-    #[error("LASA file {motion}.mat not found in {} ({HOW_TO_GET})", dir.display())]
-    MissingFile {
-        /// The motion.
-        motion: String,
-        /// The folder searched.
-        dir: PathBuf,
-    },
+#[error("{} ({HOW_TO_GET})", describe(.0))]
+pub struct LasaDirError(pub DataError);
+
+/// The library's message, naming the flag for a folder given on the command line.
+fn describe(error: &DataError) -> String {
+    match error {
+        DataError::LasaDirMissing {
+            dir,
+            origin: LasaDirSource::Explicit,
+        } => format!("LASA folder {} (from --data) does not exist", dir.display()),
+        DataError::LasaNotFound { cache } => format!(
+            "LASA dataset not found (not in --data, {DIR_ENV_VAR} or the cache {})",
+            cache
+                .as_deref()
+                .map_or_else(|| "?".into(), |c| c.display().to_string())
+        ),
+        other => other.to_string(),
+    }
 }
 
 /// The workspace root (the xtask crate's parent folder).
@@ -42,114 +42,89 @@ pub fn workspace_root() -> PathBuf {
     manifest.parent().unwrap_or(manifest).to_path_buf()
 }
 
-/// The cache folder's absolute path.
+/// The cache folder's absolute path: the library's [`lasa::cache_dir`], which inside this
+/// workspace is `datasets/lasa/`.
 pub fn cache_dir() -> PathBuf {
-    workspace_root().join(CACHE_DIR)
+    lasa::cache_dir().unwrap_or_else(|| workspace_root().join(CACHE_DIR))
 }
 
-/// The folder to read: `flag` if given, else the environment variable's if set, else the
-/// cache if it exists.
+/// The folder to read and where it came from ([`lasa::find_dir_in`] with this workspace's
+/// cache).
 ///
 /// # Errors
-/// [`LasaDirError::MissingDir`] for a named folder that does not exist,
-/// [`LasaDirError::NotFound`] when nothing is configured and there is no cache.
-pub fn resolve(flag: Option<&Path>) -> Result<PathBuf, LasaDirError> {
-    resolve_from(
-        flag,
-        std::env::var_os(DIR_ENV_VAR).map(PathBuf::from),
-        &cache_dir(),
-    )
+/// [`LasaDirError`] for a named folder that does not exist or when nothing is found.
+pub fn find(flag: Option<&Path>) -> Result<LasaDir, LasaDirError> {
+    find_in(flag, env_dir().as_deref(), &cache_dir())
 }
 
-fn resolve_from(
+/// [`find`] with the environment variable's value and the cache given.
+///
+/// # Errors
+/// As [`find`].
+pub fn find_in(
     flag: Option<&Path>,
-    env: Option<PathBuf>,
+    env_dir: Option<&Path>,
     cache: &Path,
-) -> Result<PathBuf, LasaDirError> {
-    let named = flag.map(|d| (d.to_path_buf(), "--data")).or_else(|| {
-        env.filter(|d| !d.as_os_str().is_empty())
-            .map(|d| (d, DIR_ENV_VAR))
-    });
-    match named {
-        Some((dir, _)) if dir.is_dir() => Ok(dir),
-        Some((dir, origin)) => Err(LasaDirError::MissingDir { dir, origin }),
-        None if cache.is_dir() => Ok(cache.to_path_buf()),
-        None => Err(LasaDirError::NotFound),
-    }
+) -> Result<LasaDir, LasaDirError> {
+    lasa::find_dir_in(flag, env_dir, Some(cache)).map_err(LasaDirError)
+}
+
+/// The value of `CGMR_LASA_DIR`, if set.
+pub fn env_dir() -> Option<PathBuf> {
+    std::env::var_os(DIR_ENV_VAR).map(PathBuf::from)
+}
+
+/// The folder to read ([`find`] without the origin).
+///
+/// # Errors
+/// As [`find`].
+pub fn resolve(flag: Option<&Path>) -> Result<PathBuf, LasaDirError> {
+    find(flag).map(|found| found.path)
 }
 
 /// Checks that `dir` has `<motion>.mat` for every motion, before any work.
 ///
 /// # Errors
-/// [`LasaDirError::MissingFile`] for the first one missing.
+/// [`LasaDirError`] naming the first one missing.
 pub fn check_files<S: AsRef<str>>(dir: &Path, motions: &[S]) -> Result<(), LasaDirError> {
-    match motions
-        .iter()
-        .find(|m| !dir.join(format!("{}.mat", m.as_ref())).is_file())
-    {
-        Some(motion) => Err(LasaDirError::MissingFile {
-            motion: motion.as_ref().to_owned(),
-            dir: dir.to_path_buf(),
-        }),
-        None => Ok(()),
-    }
+    lasa::check_files(dir, motions).map_err(LasaDirError)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    fn scratch_dir(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("cgmr-lasa-dir-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
-    }
-
     #[test]
-    fn order_is_flag_then_env_then_cache() {
-        let (a, b, cache) = (scratch_dir("a"), scratch_dir("b"), scratch_dir("cache"));
-        assert_eq!(resolve_from(Some(&a), Some(b.clone()), &cache).unwrap(), a);
-        assert_eq!(resolve_from(None, Some(b.clone()), &cache).unwrap(), b);
-        assert_eq!(resolve_from(None, None, &cache).unwrap(), cache);
-        assert_eq!(
-            resolve_from(None, Some(PathBuf::new()), &cache).unwrap(),
-            cache
-        );
-        let missing = a.join("nope");
-        let err = resolve_from(Some(&missing), None, &cache)
-            .unwrap_err()
-            .to_string();
+    fn messages_name_the_flag_and_how_to_get_the_data() {
+        let missing = std::env::temp_dir().join(format!("cgmr-xtask-nope-{}", std::process::id()));
+        let err = find(Some(&missing)).unwrap_err().to_string();
         assert!(
-            err.contains("--data") && err.contains("nope") && err.contains("fetch-lasa"),
+            err.contains("(from --data) does not exist") && err.contains("fetch-lasa"),
             "{err}"
         );
-        let err = resolve_from(None, Some(missing.clone()), &cache)
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("CGMR_LASA_DIR"), "{err}");
-        let err = resolve_from(None, None, &missing).unwrap_err().to_string();
+        let err = LasaDirError(DataError::LasaNotFound {
+            cache: Some(missing.clone()),
+        })
+        .to_string();
         assert!(
-            err.contains("not found") && err.contains("fetch-lasa"),
+            err.starts_with("LASA dataset not found (not in --data, CGMR_LASA_DIR or the cache ")
+                && err.contains("cgmr-xtask-nope")
+                && err.ends_with("run `cargo xtask fetch-lasa`)"),
             "{err}"
         );
-        for d in [a, b, cache] {
-            std::fs::remove_dir_all(d).unwrap();
-        }
-    }
-
-    #[test]
-    fn missing_files_are_named() {
-        let dir = scratch_dir("files");
-        std::fs::write(dir.join("Angle.mat"), b"x").unwrap();
-        check_files(&dir, &["Angle"]).unwrap();
-        let err = check_files(&dir, &["Angle", "Sshape"])
+        let err = check_files(&std::env::temp_dir(), &["Sshape"])
             .unwrap_err()
             .to_string();
         assert!(
             err.starts_with("LASA file Sshape.mat not found in "),
             "{err}"
         );
-        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn the_cache_is_the_workspace_datasets_folder() {
+        if std::env::var_os(lasa::CACHE_ENV_VAR).is_none() {
+            assert_eq!(cache_dir(), workspace_root().join(CACHE_DIR));
+        }
     }
 }

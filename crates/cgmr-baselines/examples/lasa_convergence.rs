@@ -8,22 +8,19 @@
 //! CLF-DM with the former energy normalisation, `V ~ |x - x*|^2` in data units). Failures are listed on
 //! stderr with the final distance, the tolerance and the speed there.
 
-use std::path::PathBuf;
-
 use cgmr_baselines::{ClfConfig, ClfDmField, DEFAULT_RHO0, Objective, SedsConfig};
 use cgmr_data::{Demonstration, lasa};
 use cgmr_gmm::{Criterion, EmConfig, select_components};
 use cgmr_sim::{RolloutConfig, VectorField, rollout};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dir = match std::env::var_os("CGMR_LASA_DIR") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets/lasa"),
+    let dir = match lasa::find_dir(None) {
+        Ok(found) => found.path,
+        Err(error) => {
+            eprintln!("{error}; skipping lasa_convergence");
+            return Ok(());
+        }
     };
-    if !dir.is_dir() {
-        eprintln!("LASA dataset not found (set CGMR_LASA_DIR); skipping lasa_convergence");
-        return Ok(());
-    }
     let mut margin = None;
     let mut verbose = false;
     let mut clf_data_units = false;

@@ -2,13 +2,12 @@
 //! motions, side by side on this machine, plus a reproduction check of each baseline.
 //!
 //! `cargo run -p cgmr-baselines --example lasa_timing [MOTION...]`; the data directory is
-//! `CGMR_LASA_DIR` or `../../../shared/datasets/lasa` from this crate.
+//! found by `cgmr_data::lasa::find_dir` (`CGMR_LASA_DIR`, then the cache).
 //!
 //! Every row's time covers the whole pipeline from demonstrations to a ready model: the BIC
 //! sweep (K = 1..15, EM) that all rows share, then SEDS or CLF optimisation for the
 //! baselines, and the region and gains for C-GMR.
 
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use cgmr_baselines::{ClfConfig, ClfDmField, Objective, SedsConfig};
@@ -17,14 +16,13 @@ use cgmr_gmm::{Criterion, EmConfig, select_components};
 use cgmr_sim::{CgmrConfig, RolloutConfig, VectorField, rollout};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dir = match std::env::var_os("CGMR_LASA_DIR") {
-        Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets/lasa"),
+    let dir = match lasa::find_dir(None) {
+        Ok(found) => found.path,
+        Err(error) => {
+            eprintln!("{error}; skipping lasa_timing");
+            return Ok(());
+        }
     };
-    if !dir.is_dir() {
-        eprintln!("LASA dataset not found (set CGMR_LASA_DIR); skipping lasa_timing");
-        return Ok(());
-    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let motions: Vec<&str> = if args.is_empty() {
         vec!["Angle", "CShape", "GShape", "Sshape", "Worm"]

@@ -504,17 +504,23 @@ fn error_messages_name_the_file_and_offset() {
     assert!(matches!(lasa_error, DataError::Mat { path: Some(p), .. } if p == path));
 }
 
-/// A LASA-layout file of `demos` demonstrations, 2-D, 5 samples each.
+/// `demos` synthetic demonstrations, 2-D, 5 samples each at dt = 0.5.
+fn synthetic_demos(demos: usize) -> Vec<cgmr_data::Demonstration> {
+    cgmr_data::synthetic::SyntheticConfig::builder()
+        .demos(demos)
+        .samples(5)
+        .dt(0.5)
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap()
+}
+
+/// The LASA-layout structs of [`synthetic_demos`], built field by field.
 fn synthetic_lasa(demos: usize) -> Vec<MatValue> {
-    (0..demos)
-        .map(|k| {
-            let times: Vec<f64> = (0..5).map(|i| f64::from(i) * 0.5).collect();
-            let positions: Vec<f64> = (0..10).map(|i| f64::from(9 - i) + k as f64).collect();
-            let recomputed =
-                cgmr_data::Demonstration::from_positions(times.clone(), positions.clone(), 2)
-                    .unwrap();
-            lasa_demo(&times, &positions, recomputed.velocities(), 2)
-        })
+    synthetic_demos(demos)
+        .iter()
+        .map(|d| lasa_demo(d.times(), d.positions(), d.velocities(), 2))
         .collect()
 }
 
@@ -541,8 +547,7 @@ fn lasa_layout_from_synthetic_files() {
         (motion.name.as_str(), motion.dt, motion.demos.len()),
         ("Synthetic", 0.5, 3)
     );
-    assert_eq!(motion.demos[1].position(0), &[10.0, 9.0]);
-    assert_eq!(motion.demos[1].velocity(0), &[-4.0, -4.0]);
+    assert_eq!(motion.demos, synthetic_demos(3));
 
     let only_demos = file(
         &[(

@@ -5,23 +5,17 @@ use std::path::PathBuf;
 
 use cgmr_eval::{BenchConfig, BenchReport, Method};
 
-/// The LASA directory: `CGMR_LASA_DIR`, else the shared copy beside the workspace. `None`
-/// (with a message) when absent, except under CI where absence fails the test.
+/// The LASA directory (`cgmr_data::lasa::find_dir`: `CGMR_LASA_DIR`, then the cache).
+/// `None` (with a message) when absent, except under CI where absence fails the test.
 fn lasa_dir(test: &str) -> Option<PathBuf> {
-    let dir = match std::env::var_os(cgmr_data::lasa::DIR_ENV_VAR) {
-        Some(dir) => PathBuf::from(dir),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets/lasa"),
-    };
-    if dir.is_dir() {
-        return Some(dir);
+    match cgmr_data::lasa::find_dir(None) {
+        Ok(found) => Some(found.path),
+        Err(error) => {
+            assert!(std::env::var_os("CI").is_none(), "{error}");
+            eprintln!("{error}; skipping {test}");
+            None
+        }
     }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "LASA dataset not found at {} (set CGMR_LASA_DIR)",
-        dir.display()
-    );
-    eprintln!("LASA dataset not found (set CGMR_LASA_DIR); skipping {test}");
-    None
 }
 
 fn all_finite(values: &[f64]) -> bool {

@@ -1,11 +1,10 @@
 //! One Euler step of the controlled C-GMR system (2-D, K = 10) and one full reproduction.
 //!
 //! `cargo bench -p cgmr-sim --bench sim`. The reproduction uses LASA's Angle motion when the
-//! data are found (CGMR_LASA_DIR or ../shared/datasets/lasa), else a synthetic motion; the
+//! data are found (`cgmr_data::lasa::find_dir`: CGMR_LASA_DIR, then the cache), else a synthetic motion; the
 //! benchmark id says which.
 
 use std::hint::black_box;
-use std::path::PathBuf;
 
 use cgmr_data::Demonstration;
 use cgmr_sim::{CgmrConfig, CgmrModel, Integrator, RolloutConfig, Stepper};
@@ -31,12 +30,8 @@ fn synthetic() -> Vec<Demonstration> {
 }
 
 fn demos() -> (&'static str, Vec<Demonstration>) {
-    let dir = std::env::var_os("CGMR_LASA_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets/lasa")
-        });
-    match cgmr_data::lasa::load_motion(&dir, "Angle") {
+    let dir = cgmr_data::lasa::find_dir(None).map(|found| found.path);
+    match dir.and_then(|dir| cgmr_data::lasa::load_motion(&dir, "Angle")) {
         Ok(motion) => ("lasa_angle", motion.demos[..3].to_vec()),
         Err(_) => ("synthetic", synthetic()),
     }

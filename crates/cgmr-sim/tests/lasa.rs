@@ -13,17 +13,15 @@ use cgmr_gmm::EmConfig;
 use cgmr_sim::{CgmrConfig, CgmrModel, GmrField, Outcome, RolloutConfig, VectorField, rollout};
 
 fn lasa_dir(test: &str) -> Option<PathBuf> {
-    if let Some(dir) = std::env::var_os("CGMR_LASA_DIR") {
-        return Some(PathBuf::from(dir));
-    }
-    let fallback = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets/lasa");
-    if fallback.is_dir() {
-        Some(fallback)
-    } else if std::env::var_os("CI").is_some() {
-        panic!("LASA dataset not found (set CGMR_LASA_DIR); CI is set, so {test} fails");
-    } else {
-        eprintln!("LASA dataset not found (set CGMR_LASA_DIR); skipping {test}");
-        None
+    match cgmr_data::lasa::find_dir(None) {
+        Ok(found) => Some(found.path),
+        Err(error) if std::env::var_os("CI").is_some() => {
+            panic!("{error}; CI is set, so {test} fails")
+        }
+        Err(error) => {
+            eprintln!("{error}; skipping {test}");
+            None
+        }
     }
 }
 
