@@ -7,9 +7,14 @@
 //!   increasing time).
 //! - [`csv`]: the CSV format for users' own demonstrations (`demo,t,x1..xm[,v1..vm]`).
 //! - [`lasa`]: the LASA Handwriting Dataset, read at run time from its original `.mat`
-//!   files through [`mat5`], a strict reader for the MAT-file subset LASA uses.
+//!   files through [`mat5`], a strict reader (and writer) for the MAT-file subset LASA
+//!   uses; [`lasa::find_dir`] is the one place that knows where the files are.
+//! - [`synthetic`]: made-up demonstrations (2-D or 3-D, any size and scale) for examples,
+//!   tests and benchmarks.
+//! - [`joint_matrix`]: demonstrations as the `(x, xdot)` rows mixture models are fitted to.
 //!
-//! Every failure is a [`DataError`] saying what is wrong (and, for files, where).
+//! Every failure is a [`DataError`] saying what is wrong (and, for files, where). Every
+//! reader caps what an input may cost (`docs/limits.md` lists the caps).
 //!
 //! ```
 //! use cgmr_data::Demonstration;

@@ -12,7 +12,7 @@ use std::time::Duration;
 use cgmr_data::synthetic::{Shape, SyntheticConfig};
 use cgmr_data::{DataError, NamedDemonstration, parse_csv, read_csv, write_csv};
 use common::measure::{CountingAllocator, each_within, peak_bytes};
-use common::mutate::{Rng, mutate_bytes};
+use common::mutate::{Rng, assert_valid, mutate_bytes};
 
 #[global_allocator]
 static ALLOCATOR: CountingAllocator = CountingAllocator;
@@ -116,15 +116,7 @@ fn check_demos(demos: &[NamedDemonstration]) {
         assert!(!named.id.is_empty() && named.id.trim() == named.id && !named.id.contains(','));
         assert!(ids.insert(named.id.as_str()), "id {} twice", named.id);
         let demo = &named.demonstration;
-        assert_eq!(demo.dim(), dim);
-        assert!(demo.len() >= 2);
-        assert!(demo.times().windows(2).all(|w| w[1] > w[0]));
-        assert!(
-            demo.positions()
-                .iter()
-                .chain(demo.velocities())
-                .all(|x| x.is_finite())
-        );
+        assert_valid(demo, dim);
     }
     // What was read writes back and reads again exactly.
     let plain: Vec<_> = demos.iter().map(|d| d.demonstration.clone()).collect();

@@ -5,6 +5,7 @@
 
 mod common;
 
+use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -95,25 +96,23 @@ fn a_million_demonstration_ids_are_checked_in_linear_time() {
     let count = 1_000_000;
     let mut text = String::from("demo,t,x1\n");
     for k in 0..count {
-        text.push_str(&format!("{k},0,1\n{k},1,0\n"));
+        writeln!(text, "{k},0,1\n{k},1,0").unwrap();
     }
-    let with_repeat = format!("{text}0,2,0\n");
+    // The first id again at the very end: every id is looked up among all before it.
+    text.push_str("0,2,0\n");
     let input = text.len();
-    let (demos, peak) = within(Duration::from_secs(2000), move || {
+    let (result, peak) = within(Duration::from_secs(2000), move || {
         peak_bytes(|| parse_csv(&text))
     });
-    assert_eq!(demos.unwrap().len(), count);
-    // Many two-sample demonstrations of short rows are the CSV reader's most expensive
-    // input per byte (about 14 bytes per byte); the documented bound is 32.
-    assert!(peak <= 32 * input + (64 << 10), "{peak} bytes for {input}");
-    let (line, problem) = csv_problem(within(Duration::from_secs(2000), move || {
-        parse_csv(&with_repeat)
-    }));
+    let (line, problem) = csv_problem(result);
     assert_eq!(line, 2 + 2 * count);
     assert!(matches!(
         problem,
         CsvProblem::DemoReappears { first_line: 2, .. }
     ));
+    // Many two-sample demonstrations of short rows are the CSV reader's most expensive
+    // input per byte (about 14 bytes per byte); the documented bound is 32.
+    assert!(peak <= 32 * input + (64 << 10), "{peak} bytes for {input}");
 }
 
 /// Parses `bytes`, expecting the memory budget to stop it within the budget.

@@ -14,7 +14,7 @@ use cgmr_data::lasa::{self, LasaMotion};
 use cgmr_data::mat5::{self, MatValue, memory_budget};
 use cgmr_data::synthetic::{Shape, SyntheticConfig};
 use common::measure::{CountingAllocator, each_within, peak_bytes};
-use common::mutate::{Rng, mutate_bytes};
+use common::mutate::{Rng, assert_valid, mutate_bytes};
 use common::*;
 
 #[global_allocator]
@@ -96,15 +96,7 @@ fn check_motion(motion: &LasaMotion) {
     assert!(motion.dt.is_finite() && motion.dt > 0.0);
     let dim = motion.demos[0].dim();
     for demo in &motion.demos {
-        assert_eq!(demo.dim(), dim);
-        assert!(demo.len() >= 2);
-        assert!(demo.times().windows(2).all(|w| w[1] > w[0]));
-        assert!(
-            demo.positions()
-                .iter()
-                .chain(demo.velocities())
-                .all(|x| x.is_finite())
-        );
+        assert_valid(demo, dim);
     }
 }
 

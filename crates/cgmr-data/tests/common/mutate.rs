@@ -1,4 +1,21 @@
-//! Seeded mutations of test inputs: no proptest, so each run makes the same mutants.
+//! Seeded mutations of test inputs (no proptest, so each run makes the same mutants), and
+//! the invariants a reader's result must have whatever the mutant.
+
+use cgmr_data::Demonstration;
+
+/// What every demonstration a reader returns guarantees: dimension `dim`, at least 2
+/// samples, strictly increasing times, finite values.
+pub fn assert_valid(demo: &Demonstration, dim: usize) {
+    assert_eq!(demo.dim(), dim);
+    assert!(demo.len() >= 2);
+    assert!(demo.times().windows(2).all(|w| w[1] > w[0]));
+    assert!(
+        demo.positions()
+            .iter()
+            .chain(demo.velocities())
+            .all(|x| x.is_finite())
+    );
+}
 
 /// SplitMix64: small, fast, and its stream never changes.
 pub struct Rng(u64);
