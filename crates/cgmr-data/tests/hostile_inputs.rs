@@ -73,6 +73,12 @@ fn half_a_million_field_names_are_checked_in_linear_time() {
         Some(MatValue::Struct { fields, .. }) => assert_eq!(fields.len(), count),
         other => panic!("{other:?}"),
     }
+    // The report's 60,000 names in a compressed file of about 100 KB: their names and
+    // slots alone need more than that file's budget, so it stops there, at once.
+    let names = struct_with_field_names(60_000);
+    let mut small_file = header();
+    small_file.extend_from_slice(&compressed(&names[128..]));
+    refused_within_budget(&small_file);
     // A repeat of the first name at the very end is found, and its offset named.
     let mut bytes = struct_with_field_names(count);
     let last = bytes.len() - 8;

@@ -59,7 +59,8 @@ pub(super) fn top_level_matrix(
             },
         });
     }
-    budget.charge(1, size_of::<(String, MatValue)>(), element_at)?;
+    // Two slots: the list of variables grows by doubling.
+    budget.charge(2, size_of::<(String, MatValue)>(), element_at)?;
     matrix(element, 0, budget)
 }
 
@@ -191,10 +192,11 @@ fn field_names(r: &mut Reader<'_>, budget: &mut Budget) -> Result<Vec<String>, F
         return Err(bad(names_element.data_at));
     }
     let count = names_element.data.len() / length;
-    // Each name: its slot in the fields list, at most `length` bytes of text, and its
-    // entry in the set of names seen (which borrows the input; 3 words covers the set's
-    // spare buckets).
-    let per_name = size_of::<(String, Vec<MatValue>)>() + size_of::<&str>() * 3 + length;
+    // Each name: its slot in the list of names and then in the fields, at most `length`
+    // bytes of text, and its entry in the set of names seen (which borrows the input; 3
+    // slices cover the set's spare buckets).
+    let per_name =
+        size_of::<String>() + size_of::<(String, Vec<MatValue>)>() + size_of::<&str>() * 3 + length;
     budget.charge(count as u64, per_name, names_element.data_at)?;
     let mut names = Vec::with_capacity(count);
     let mut seen: HashSet<&str> = HashSet::with_capacity(count);
