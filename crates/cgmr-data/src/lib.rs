@@ -7,9 +7,14 @@
 //!   increasing time).
 //! - [`csv`]: the CSV format for users' own demonstrations (`demo,t,x1..xm[,v1..vm]`).
 //! - [`lasa`]: the LASA Handwriting Dataset, read at run time from its original `.mat`
-//!   files through [`mat5`], a strict reader for the MAT-file subset LASA uses.
+//!   files through [`mat5`], a strict reader (and writer) for the MAT-file subset LASA
+//!   uses; [`lasa::find_dir`] is the one place that knows where the files are.
+//! - [`synthetic`]: made-up demonstrations (2-D or 3-D, any size and scale) for examples,
+//!   tests and benchmarks.
+//! - [`joint_matrix`]: demonstrations as the `(x, xdot)` rows mixture models are fitted to.
 //!
-//! Every failure is a [`DataError`] saying what is wrong (and, for files, where).
+//! Every failure is a [`DataError`] saying what is wrong (and, for files, where). Every
+//! reader caps what an input may cost (`docs/limits.md` lists the caps).
 //!
 //! ```
 //! use cgmr_data::Demonstration;
@@ -28,13 +33,17 @@
 //! ```
 #![warn(missing_docs)]
 
+mod bounded_read;
 pub mod csv;
 mod demonstration;
 mod error;
+mod joint;
 pub mod lasa;
 pub mod mat5;
+pub mod synthetic;
 
 pub use csv::{NamedDemonstration, parse_csv, read_csv, write_csv};
 pub use demonstration::Demonstration;
 pub use error::{Array, CsvProblem, DataError, Field, LasaItem, LasaProblem, MatProblem};
+pub use joint::{common_dim, joint_matrix};
 pub use lasa::{LasaMotion, load_file, load_motion};

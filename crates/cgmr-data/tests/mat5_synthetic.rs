@@ -3,7 +3,7 @@
 mod common;
 
 use cgmr_data::lasa;
-use cgmr_data::mat5::{self, MAX_DEPTH, MAX_INFLATED_BYTES, MAX_VALUES, MatValue};
+use cgmr_data::mat5::{self, MAX_DECODED_BYTES, MAX_DEPTH, MatValue, memory_budget};
 use cgmr_data::{DataError, LasaItem, LasaProblem, MatProblem};
 use common::*;
 use proptest::prelude::*;
@@ -216,8 +216,8 @@ fn hostile_lengths_are_rejected_without_allocating() {
 }
 
 #[test]
-fn a_zip_bomb_stops_at_the_inflate_cap() {
-    let zeros = vec![0u8; (MAX_INFLATED_BYTES + 1) as usize];
+fn a_zip_bomb_stops_at_the_memory_budget() {
+    let zeros = vec![0u8; (MAX_DECODED_BYTES / 4) as usize];
     let bytes = with_header(&compressed(&zeros));
     drop(zeros);
     assert!(
@@ -225,16 +225,12 @@ fn a_zip_bomb_stops_at_the_inflate_cap() {
         "the bomb should be small: {}",
         bytes.len()
     );
-    assert!(matches!(
+    let budget = memory_budget(bytes.len());
+    assert!(budget < 64 << 20, "{budget}");
+    assert_eq!(
         mat_problem(&bytes),
-        (
-            128,
-            None,
-            MatProblem::InflatedTooLarge {
-                limit: MAX_INFLATED_BYTES
-            }
-        )
-    ));
+        (128, None, MatProblem::OverBudget { limit: budget })
+    );
 }
 
 #[test]
@@ -320,20 +316,29 @@ fn huge_dimensions_fail_on_the_missing_input() {
 }
 
 #[test]
-fn too_many_values_in_total_are_refused() {
-    let half = (MAX_VALUES / 2 + 1) as usize;
+fn values_beyond_the_budget_are_refused_in_total() {
+    // Two compressed arrays of one-byte integers: each decodes to 8 bytes per value, and
+    // together (not each alone) they exceed the budget of this small file.
+    let values = 96 << 10;
     let m = |name| {
-        matrix_of(&[
+        compressed(&matrix_of(&[
             flags(6, 0),
-            dims_element(&[1, half as i32]),
+            dims_element(&[1, values as i32]),
             name_element(name),
-            element(MI_UINT8, &vec![1; half]),
-        ])
+            element(MI_UINT8, &vec![1; values]),
+        ]))
     };
-    let bytes = with_header(&[m("a"), m("b")].concat());
+    let one = with_header(&m("a"));
+    assert!(mat5::parse(&one).is_ok());
+    let two = with_header(&[m("a"), m("b")].concat());
+    let budget = memory_budget(two.len());
+    assert!(
+        (8 * values as u64) < budget && (16 * values as u64) > budget,
+        "{budget}"
+    );
     assert!(matches!(
-        mat_problem(&bytes),
-        (_, None, MatProblem::TooManyValues { limit: MAX_VALUES })
+        mat_problem(&two),
+        (_, Some(_), MatProblem::OverBudget { limit }) if limit == budget
     ));
 }
 
@@ -499,17 +504,23 @@ fn error_messages_name_the_file_and_offset() {
     assert!(matches!(lasa_error, DataError::Mat { path: Some(p), .. } if p == path));
 }
 
-/// A LASA-layout file of `demos` demonstrations, 2-D, 5 samples each.
+/// `demos` synthetic demonstrations, 2-D, 5 samples each at dt = 0.5.
+fn synthetic_demos(demos: usize) -> Vec<cgmr_data::Demonstration> {
+    cgmr_data::synthetic::SyntheticConfig::builder()
+        .demos(demos)
+        .samples(5)
+        .dt(0.5)
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap()
+}
+
+/// The LASA-layout structs of [`synthetic_demos`], built field by field.
 fn synthetic_lasa(demos: usize) -> Vec<MatValue> {
-    (0..demos)
-        .map(|k| {
-            let times: Vec<f64> = (0..5).map(|i| f64::from(i) * 0.5).collect();
-            let positions: Vec<f64> = (0..10).map(|i| f64::from(9 - i) + k as f64).collect();
-            let recomputed =
-                cgmr_data::Demonstration::from_positions(times.clone(), positions.clone(), 2)
-                    .unwrap();
-            lasa_demo(&times, &positions, recomputed.velocities(), 2)
-        })
+    synthetic_demos(demos)
+        .iter()
+        .map(|d| lasa_demo(d.times(), d.positions(), d.velocities(), 2))
         .collect()
 }
 
@@ -536,8 +547,7 @@ fn lasa_layout_from_synthetic_files() {
         (motion.name.as_str(), motion.dt, motion.demos.len()),
         ("Synthetic", 0.5, 3)
     );
-    assert_eq!(motion.demos[1].position(0), &[10.0, 9.0]);
-    assert_eq!(motion.demos[1].velocity(0), &[-4.0, -4.0]);
+    assert_eq!(motion.demos, synthetic_demos(3));
 
     let only_demos = file(
         &[(
