@@ -175,12 +175,13 @@ impl Measure {
             Self::WeightedLInf(w) => (LineKind::Row, Some(w)),
         };
         if let Some(w) = weights
-            && w.len() != dim {
-                return Err(ContractionError::WeightCountMismatch {
-                    weights: w.len(),
-                    dim,
-                });
-            }
+            && w.len() != dim
+        {
+            return Err(ContractionError::WeightCountMismatch {
+                weights: w.len(),
+                dim,
+            });
+        }
         Ok(Some(LineMeasure {
             kind,
             weights: weights.map(Weights::as_slice),

@@ -32,7 +32,7 @@ fn check(bytes: &[u8], what: &str) -> bool {
 
 #[test]
 fn truncated_lasa_files_are_errors() {
-    let Some(dir) = common::lasa_dir("truncated_lasa_files_are_errors") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("truncated_lasa_files_are_errors") else {
         return;
     };
     for name in ["Angle", "heee"] {
@@ -63,7 +63,7 @@ fn truncated_lasa_files_are_errors() {
 
 #[test]
 fn byte_flips_give_errors_or_valid_motions() {
-    let Some(dir) = common::lasa_dir("byte_flips_give_errors_or_valid_motions") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("byte_flips_give_errors_or_valid_motions") else {
         return;
     };
     let bytes = std::fs::read(dir.join("Angle.mat")).unwrap();
@@ -99,7 +99,7 @@ fn byte_flips_give_errors_or_valid_motions() {
 
 #[test]
 fn a_lasa_file_with_an_inflated_length_claim_is_refused() {
-    let Some(dir) = common::lasa_dir("a_lasa_file_with_an_inflated_length_claim") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("a_lasa_file_with_an_inflated_length_claim") else {
         return;
     };
     let bytes = std::fs::read(dir.join("Line.mat")).unwrap();

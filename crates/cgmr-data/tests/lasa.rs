@@ -7,7 +7,7 @@ use cgmr_data::{DataError, Demonstration};
 
 #[test]
 fn all_30_motions_have_the_documented_layout() {
-    let Some(dir) = common::lasa_dir("all_30_motions_have_the_documented_layout") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("all_30_motions_have_the_documented_layout") else {
         return;
     };
     let mut worst_velocity_error: f64 = 0.0;
@@ -50,7 +50,7 @@ fn all_30_motions_have_the_documented_layout() {
 
 #[test]
 fn load_file_names_the_motion_after_the_file_and_subsamples_to_101() {
-    let Some(dir) = common::lasa_dir("load_file_names_the_motion_after_the_file") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("load_file_names_the_motion_after_the_file") else {
         return;
     };
     let motion = cgmr_data::load_file(dir.join("Multi_Models_2.mat")).unwrap();
@@ -64,7 +64,7 @@ fn load_file_names_the_motion_after_the_file_and_subsamples_to_101() {
 
 #[test]
 fn same_bytes_from_memory_give_the_same_motion() {
-    let Some(dir) = common::lasa_dir("same_bytes_from_memory_give_the_same_motion") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("same_bytes_from_memory_give_the_same_motion") else {
         return;
     };
     let bytes = std::fs::read(dir.join("Sine.mat")).unwrap();
@@ -78,7 +78,7 @@ fn same_bytes_from_memory_give_the_same_motion() {
 
 #[test]
 fn a_missing_file_in_a_real_directory_is_an_io_error_naming_it() {
-    let Some(dir) = common::lasa_dir("a_missing_file_in_a_real_directory") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("a_missing_file_in_a_real_directory") else {
         return;
     };
     match cgmr_data::load_file(dir.join("Circle.mat")) {

@@ -354,13 +354,14 @@ impl CgmrConfigBuilder {
             positive("stall_fraction", f)?;
         }
         if let Some(t) = &c.target
-            && let Some(index) = t.iter().position(|v| !v.is_finite()) {
-                return Err(CoreError::NonFinite {
-                    what: "target",
-                    index,
-                }
-                .into());
+            && let Some(index) = t.iter().position(|v| !v.is_finite())
+        {
+            return Err(CoreError::NonFinite {
+                what: "target",
+                index,
             }
+            .into());
+        }
         Ok(c)
     }
 }

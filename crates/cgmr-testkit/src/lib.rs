@@ -14,9 +14,34 @@
 //! let config = cgmr_testkit::config(32);
 //! assert!(config.cases >= 1);
 //! ```
+//!
+//! Tests that need the LASA files (never committed: their licence forbids it) call
+//! [`lasa_dir`], which finds them where every cgmr tool does and skips the test, loudly,
+//! when they are absent, except under CI, where a missing dataset fails the test.
 #![warn(missing_docs)]
 
+use std::path::PathBuf;
+
 use proptest::test_runner::Config;
+
+/// The LASA folder ([`cgmr_data::lasa::find_dir`]: `CGMR_LASA_DIR`, then the cache), or
+/// `None` after saying on stderr that `test` is skipped.
+///
+/// # Panics
+/// When the folder is missing and the environment variable `CI` is set: CI must not pass
+/// by skipping the LASA-backed tests.
+pub fn lasa_dir(test: &str) -> Option<PathBuf> {
+    match cgmr_data::lasa::find_dir(None) {
+        Ok(found) => Some(found.path),
+        Err(error) if std::env::var_os("CI").is_some() => {
+            panic!("{error}; CI is set, so {test} fails")
+        }
+        Err(error) => {
+            eprintln!("{error}; skipping {test}");
+            None
+        }
+    }
+}
 
 /// proptest's default number of cases, the reference `PROPTEST_CASES` is compared with.
 pub const DEFAULT_CASES: u32 = 256;

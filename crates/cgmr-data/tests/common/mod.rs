@@ -1,9 +1,8 @@
-//! Test helpers: locating the (never committed) LASA files, and the pieces of MAT-files
+//! Test helpers: the pieces of MAT-files
 //! (tags, flags, dimensions) for building malformed ones by hand.
 #![allow(dead_code, reason = "each test binary uses a different subset")]
 
 use std::io::Write;
-use std::path::PathBuf;
 
 pub mod measure;
 pub mod mutate;
@@ -11,21 +10,6 @@ pub mod mutate;
 use cgmr_data::mat5::MatValue;
 use flate2::Compression;
 use flate2::write::ZlibEncoder;
-
-/// The LASA directory ([`cgmr_data::lasa::find_dir`]: `CGMR_LASA_DIR`, then the cache),
-/// or `None` after saying so on stderr. Under CI (env `CI`) a missing dataset fails the test.
-pub fn lasa_dir(test: &str) -> Option<PathBuf> {
-    match cgmr_data::lasa::find_dir(None) {
-        Ok(found) => Some(found.path),
-        Err(error) if std::env::var_os("CI").is_some() => {
-            panic!("{error}; CI is set, so {test} fails")
-        }
-        Err(error) => {
-            eprintln!("{error}; skipping {test}");
-            None
-        }
-    }
-}
 
 pub const MI_INT8: u32 = 1;
 pub const MI_UINT8: u32 = 2;
