@@ -1,0 +1,316 @@
+//! The command line's only contact with the library: thin adapters from command-line
+//! settings to library calls, so that an API change touches this file alone.
+//!
+//! TODO(merge): where the library is being reshaped this round, the lines to change are
+//! marked `TODO(merge)`.
+
+use std::path::Path;
+
+use cgmr::eval::{Trajectory as PathView, data_diagonal, dtw_path, grid_starts};
+use cgmr::prelude::*;
+use serde::Serialize;
+
+use crate::args::{CriterionArg, IntegratorArg, MeasureArg, RolloutOptions};
+use crate::error::CliError;
+
+/// Reads demonstrations from a CSV file.
+pub fn read_demos(path: &Path) -> Result<Vec<NamedDemonstration>, CliError> {
+    read_csv(path).map_err(|e| CliError::Read {
+        what: "demonstrations",
+        path: path.to_path_buf(),
+        source: e.into(),
+    })
+}
+
+/// The demonstrations without their ids.
+pub fn unnamed(demos: &[NamedDemonstration]) -> Vec<Demonstration> {
+    demos.iter().map(|d| d.demonstration.clone()).collect()
+}
+
+/// Loads a model file.
+pub fn load_model(path: &Path) -> Result<CgmrModel, CliError> {
+    CgmrModel::load(path).map_err(|e| CliError::Read {
+        what: "model",
+        path: path.to_path_buf(),
+        source: e.into(),
+    })
+}
+
+/// The learning settings the command line offers; `None` keeps the library's default.
+#[derive(Debug, Clone, Default)]
+pub struct LearnSettings {
+    /// Component counts to try.
+    pub components: Option<std::ops::RangeInclusive<usize>>,
+    /// Model-selection criterion.
+    pub criterion: Option<CriterionArg>,
+    /// The target.
+    pub target: Option<Vec<f64>>,
+    /// The gains' measure.
+    pub measure: Option<MeasureArg>,
+    /// The gains' rate.
+    pub rate: Option<f64>,
+    /// `gamma`.
+    pub gamma: Option<f64>,
+    /// EM seed.
+    pub seed: Option<u64>,
+    /// Subsampling step.
+    pub subsample: Option<usize>,
+    /// Stall fraction.
+    pub stall: Option<f64>,
+}
+
+/// The library's learning configuration for `settings`.
+pub fn learn_config(settings: &LearnSettings) -> Result<CgmrConfig, cgmr::Error> {
+    let mut builder = CgmrConfig::builder();
+    if let Some(range) = &settings.components {
+        builder = builder.components(range.clone());
+    }
+    builder = builder.criterion(criterion(settings.criterion));
+    if let Some(target) = &settings.target {
+        builder = builder.target(Some(target.clone()));
+    }
+    if settings.measure.is_some() || settings.rate.is_some() {
+        // TODO(merge): `learn` derives the default rate from the data; the measure should
+        // then be settable without fixing the rate (a `CgmrConfigBuilder::measure`).
+        let rate = settings.rate.unwrap_or(cgmr::sim::DEFAULT_RATE);
+        let measure = match settings.measure.unwrap_or(MeasureArg::L1) {
+            MeasureArg::L1 => Measure::L1,
+            MeasureArg::Linf => Measure::LInf,
+            MeasureArg::L2 => Measure::L2,
+        };
+        builder = builder.gain(GainConfig::builder(rate).measure(measure).build()?);
+    }
+    if let Some(gamma) = settings.gamma {
+        builder = builder.gamma(gamma);
+    }
+    if let Some(seed) = settings.seed {
+        builder = builder.em(EmConfig::builder(1).seed(seed).build()?);
+    }
+    if let Some(step) = settings.subsample {
+        builder = builder.subsample(step);
+    }
+    builder = builder.stall_detection(settings.stall);
+    Ok(builder.build()?)
+}
+
+/// The criterion (BIC unless asked otherwise).
+pub fn criterion(arg: Option<CriterionArg>) -> Criterion {
+    match arg {
+        Some(CriterionArg::Aic) => Criterion::Aic,
+        Some(CriterionArg::Bic) | None => Criterion::Bic,
+    }
+}
+
+/// Learns a model.
+///
+/// TODO(merge): the library offers no progress hook yet; with one, `on_component` would be
+/// called after each `K` of the sweep (see the report).
+pub fn learn(
+    config: &CgmrConfig,
+    demos: &[Demonstration],
+) -> Result<(CgmrModel, LearnReport), cgmr::Error> {
+    Ok(config.learn(demos)?)
+}
+
+/// The library's rollout configuration for the command line's options.
+pub fn rollout_config(options: &RolloutOptions) -> Result<RolloutConfig, cgmr::Error> {
+    // TODO(merge): `sim` derives the default step from the demonstrations' sampling (and
+    // stores it in the model); today the default is the library's fixed one.
+    let mut builder = RolloutConfig::builder().integrator(match options.integrator {
+        IntegratorArg::Euler => Integrator::Euler,
+        IntegratorArg::Rk4 => Integrator::Rk4,
+    });
+    if let Some(dt) = options.dt {
+        builder = builder.dt(dt);
+    }
+    if let Some(cap) = options.max_time {
+        builder = builder.max_time(cap);
+    }
+    Ok(builder.build()?)
+}
+
+/// A rollout as the command line reports it.
+#[derive(Debug, Clone)]
+pub struct RolloutRecord {
+    /// Times, positions and outcome.
+    pub trajectory: Trajectory,
+    /// `omega` per sample.
+    pub omegas: Vec<f64>,
+    /// Region per sample.
+    pub regions: Vec<Region>,
+}
+
+/// Rolls `model` out from `start`.
+pub fn rollout(
+    model: &CgmrModel,
+    start: &[f64],
+    config: &RolloutConfig,
+) -> Result<RolloutRecord, cgmr::Error> {
+    // TODO(merge): rebuilt on `Controller` in branch `sim`; the per-sample omega and region
+    // stay what this command writes.
+    let rollout = model.rollout(start, config)?;
+    Ok(RolloutRecord {
+        trajectory: rollout.trajectory,
+        omegas: rollout.omegas,
+        regions: rollout.regions,
+    })
+}
+
+/// The short name of a region, as the CSV and the reports write it.
+pub fn region_name(region: Region) -> &'static str {
+    match region {
+        Region::Demonstration => "D_r",
+        Region::TargetBall => "B_r",
+        Region::Contraction => "C_r",
+    }
+}
+
+/// The metrics of one demonstration's reproduction.
+#[derive(Debug, Clone, Serialize)]
+pub struct DemoMetrics {
+    /// The demonstration's id.
+    pub demo: String,
+    /// Area between demonstration and reproduction after DTW.
+    pub area: f64,
+    /// DTW distance.
+    pub dtwd: f64,
+    /// Swept error area.
+    pub sea: f64,
+    /// Velocity error along the demonstration.
+    pub velocity_error: f64,
+    /// Whether the reproduction reached the target.
+    pub converged: bool,
+    /// How long the reproduction ran.
+    pub duration: f64,
+}
+
+/// The result of `cgmr eval`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Evaluation {
+    /// Per demonstration.
+    pub demos: Vec<DemoMetrics>,
+    /// V_e over all demonstrations together.
+    pub velocity_error: f64,
+    /// The grid check, if one was run.
+    pub grid: Option<GridCheck>,
+}
+
+/// Convergence from a grid of starts.
+#[derive(Debug, Clone, Serialize)]
+pub struct GridCheck {
+    /// Starts per side.
+    pub per_side: usize,
+    /// Number of starts.
+    pub starts: usize,
+    /// How many reached the target.
+    pub converged: usize,
+    /// The arrival tolerance (absolute).
+    pub tolerance: f64,
+    /// Where the others stopped: `(start, end)`.
+    pub failures: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+/// Fraction of the data's bounding-box diagonal within which a grid rollout has arrived
+/// (the benchmark protocol's).
+const GRID_TOLERANCE_FRACTION: f64 = 0.01;
+
+/// Evaluates `model` against `demos`: one reproduction from each start, and `per_side^m`
+/// grid starts over 3x the data's box (none for 0).
+///
+/// TODO(merge): the per-reproduction metrics repeat the benchmark harness's private
+/// `reproduction_metrics` (cgmr-eval/src/harness.rs); it should be public in `cgmr-eval`.
+pub fn evaluate(
+    model: &CgmrModel,
+    demos: &[NamedDemonstration],
+    config: &RolloutConfig,
+    per_side: usize,
+) -> Result<Evaluation, cgmr::Error> {
+    let m = model.dim();
+    let mut all = VelocityErrorAccumulator::new(m)?;
+    let mut rows = Vec::with_capacity(demos.len());
+    for named in demos {
+        let demo = &named.demonstration;
+        let mut predicted = vec![0.0; demo.velocities().len()];
+        model.velocities_along(demo.positions(), &mut predicted)?;
+        all.add(demo.velocities(), &predicted)?;
+        let trajectory = model.reproduce(demo.start(), config)?.trajectory;
+        // A diverged rollout ends on a non-finite sample: measure its finite part.
+        let finite = trajectory
+            .positions()
+            .chunks_exact(m)
+            .take_while(|p| p.iter().all(|v| v.is_finite()))
+            .count()
+            .max(1);
+        let demo_view = PathView::new(demo.positions(), m)?;
+        let reproduction = PathView::new(&trajectory.positions()[..finite * m], m)?;
+        let alignment = dtw_path(demo_view, reproduction)?;
+        rows.push(DemoMetrics {
+            demo: named.id.clone(),
+            area: alignment.area_between(demo_view, reproduction)?,
+            dtwd: alignment.distance(),
+            sea: swept_error_area(demo_view, reproduction)?,
+            velocity_error: velocity_error(demo.velocities(), &predicted, m)?,
+            converged: trajectory.converged(),
+            duration: trajectory.times()[finite - 1],
+        });
+    }
+    let grid = if per_side == 0 {
+        None
+    } else {
+        let plain = unnamed(demos);
+        let starts = grid_starts(&plain, per_side);
+        let tolerance = GRID_TOLERANCE_FRACTION * data_diagonal(&plain).max(f64::MIN_POSITIVE);
+        let grid_config = config
+            .to_builder()
+            .tolerance(Tolerance::Absolute(tolerance))
+            .build()?;
+        let check = cgmr::eval::check_convergence(model, &starts, &grid_config)?;
+        Some(GridCheck {
+            per_side,
+            starts: check.starts,
+            converged: check.converged,
+            tolerance,
+            failures: check.stops.into_iter().map(|s| (s.start, s.end)).collect(),
+        })
+    };
+    Ok(Evaluation {
+        demos: rows,
+        velocity_error: all.finish()?,
+        grid,
+    })
+}
+
+/// The largest number of grid starts `eval` runs.
+pub const MAX_GRID_STARTS: usize = 100_000;
+
+/// The default grid: the most starts per side, up to 10, with at most 128 starts in all
+/// (10 in 2-D, 5 in 3-D, 2 up to 7-D); 0 (no grid) when even 2 per side would exceed it.
+pub fn default_grid(dim: usize) -> usize {
+    (2..=10usize)
+        .rev()
+        .find(|n| starts(*n, dim).is_some_and(|s| s <= 128))
+        .unwrap_or(0)
+}
+
+/// `per_side^dim`, if it fits.
+pub fn starts(per_side: usize, dim: usize) -> Option<usize> {
+    u32::try_from(dim)
+        .ok()
+        .and_then(|d| per_side.checked_pow(d))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_grids() {
+        assert_eq!(default_grid(1), 10);
+        assert_eq!(default_grid(2), 10);
+        assert_eq!(default_grid(3), 5);
+        assert_eq!(default_grid(4), 3);
+        assert_eq!(default_grid(7), 2);
+        assert_eq!(default_grid(8), 0);
+        assert_eq!(starts(10, 100), None);
+    }
+}
