@@ -18,7 +18,7 @@ pub fn read_demos(path: &Path) -> Result<Vec<NamedDemonstration>, CliError> {
     read_csv(path).map_err(|e| CliError::Read {
         what: "demonstrations",
         path: path.to_path_buf(),
-        source: e.into(),
+        source: Box::new(e.into()),
     })
 }
 
@@ -32,7 +32,7 @@ pub fn load_model(path: &Path) -> Result<CgmrModel, CliError> {
     CgmrModel::load(path).map_err(|e| CliError::Read {
         what: "model",
         path: path.to_path_buf(),
-        source: e.into(),
+        source: Box::new(e.into()),
     })
 }
 

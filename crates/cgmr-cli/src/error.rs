@@ -22,7 +22,7 @@ pub enum CliError {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: cgmr::Error,
+        source: Box<cgmr::Error>,
     },
     /// An output could not be written.
     #[error("cannot write {}: {source}", show(path))]
@@ -38,7 +38,7 @@ pub enum CliError {
         /// The file.
         path: PathBuf,
         /// Why.
-        source: cgmr::Error,
+        source: Box<cgmr::Error>,
     },
     /// The library refused or failed (learning, a rollout, a metric).
     #[error("{what} failed: {source}")]
@@ -46,7 +46,7 @@ pub enum CliError {
         /// The step that failed.
         what: &'static str,
         /// Why.
-        source: cgmr::Error,
+        source: Box<cgmr::Error>,
     },
     /// A figure could not be drawn.
     #[error("cannot draw {}: {message}", path.display())]
@@ -76,7 +76,10 @@ impl CliError {
 
     /// A failed step of the library.
     pub fn library(what: &'static str) -> impl FnOnce(cgmr::Error) -> Self {
-        move |source| CliError::Library { what, source }
+        move |source| CliError::Library {
+            what,
+            source: Box::new(source),
+        }
     }
 
     /// A failed write to `path`.

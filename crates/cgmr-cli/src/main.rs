@@ -36,7 +36,7 @@ fn main() -> ExitCode {
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("error: {error}");
+            crate::output::note(&format!("error: {error}"));
             error.exit_code()
         }
     }

@@ -107,6 +107,11 @@ pub fn print(text: &str) -> Result<(), CliError> {
         .map_err(CliError::write(stdout))
 }
 
+/// Writes a line to standard error; a closed standard error is no reason to fail.
+pub fn note(text: &str) {
+    let _ = writeln!(io::stderr().lock(), "{text}");
+}
+
 /// A buffered writer to a file, or to standard output for `-`.
 pub fn create(path: &Path) -> Result<Box<dyn Write>, CliError> {
     if path == Path::new("-") {

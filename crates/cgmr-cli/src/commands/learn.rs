@@ -58,12 +58,12 @@ pub fn run(args: &LearnArgs) -> Result<(), CliError> {
 
     model.save(&args.output).map_err(|e| CliError::WriteModel {
         path: args.output.clone(),
-        source: e.into(),
+        source: Box::new(e.into()),
     })?;
     let criterion = engine::criterion(Some(args.criterion));
     print(&report_text(&model, &report, criterion))?;
     if let Some(warning) = largest_k_warning(&report) {
-        eprintln!("warning: {warning}");
+        crate::output::note(&format!("warning: {warning}"));
     }
     print(&format!("wrote {}\n", args.output.display()))
 }

@@ -27,14 +27,14 @@ pub fn run(args: &RolloutArgs) -> Result<(), CliError> {
         .and_then(|()| out.flush())
         .map_err(CliError::write(&args.output))?;
     let t = &record.trajectory;
-    eprintln!(
+    crate::output::note(&format!(
         "{:?} after {} s ({} samples) at {}, target {}",
         t.outcome(),
         number(t.duration()),
         t.len(),
         point(t.last()),
         point(model.target()),
-    );
+    ));
     Ok(())
 }
 

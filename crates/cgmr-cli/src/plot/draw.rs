@@ -60,8 +60,8 @@ fn draw_panel(
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 14))
         .margin(8)
-        .x_label_area_size(24)
-        .y_label_area_size(48)
+        .x_label_area_size(38)
+        .y_label_area_size(58)
         .build_cartesian_2d(e.x0..e.x1, e.y0..e.y1)?;
     chart
         .configure_mesh()

@@ -54,6 +54,6 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
         message,
     })?;
     std::fs::write(&args.output, svg).map_err(CliError::write(&args.output))?;
-    eprintln!("wrote {}", args.output.display());
+    crate::output::note(&format!("wrote {}", args.output.display()));
     Ok(())
 }
