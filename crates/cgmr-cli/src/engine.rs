@@ -17,7 +17,8 @@ use crate::error::CliError;
 pub fn read_demos(path: &Path) -> Result<Vec<NamedDemonstration>, CliError> {
     read_csv(path).map_err(|e| CliError::Read {
         what: "demonstrations",
-        path: path.to_path_buf(),
+        // Every error of `read_csv` names the file.
+        path: None,
         source: Box::new(e.into()),
     })
 }
@@ -29,10 +30,15 @@ pub fn unnamed(demos: &[NamedDemonstration]) -> Vec<Demonstration> {
 
 /// Loads a model file.
 pub fn load_model(path: &Path) -> Result<CgmrModel, CliError> {
-    CgmrModel::load(path).map_err(|e| CliError::Read {
-        what: "model",
-        path: path.to_path_buf(),
-        source: Box::new(e.into()),
+    CgmrModel::load(path).map_err(|e| {
+        let source = cgmr::Error::from(e);
+        // An I/O error names the file; a decoding error does not.
+        let names_file = matches!(source, cgmr::Error::Gmm(cgmr::gmm::GmmError::Io { .. }));
+        CliError::Read {
+            what: "model",
+            path: (!names_file).then(|| path.to_path_buf()),
+            source: Box::new(source),
+        }
     })
 }
 

@@ -15,12 +15,12 @@ pub enum CliError {
         message: String,
     },
     /// A file could not be read as what it should be.
-    #[error("cannot read {what} {}: {source}", path.display())]
+    #[error("cannot read {what}{}: {source}", path.as_ref().map_or_else(String::new, |p| format!(" {}", p.display())))]
     Read {
         /// `"demonstrations"`, `"model"`.
         what: &'static str,
-        /// The file.
-        path: PathBuf,
+        /// The file, when the source's message does not name it already.
+        path: Option<PathBuf>,
         /// Why.
         source: Box<cgmr::Error>,
     },

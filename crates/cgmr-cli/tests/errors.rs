@@ -3,21 +3,13 @@
 
 mod common;
 
-use common::{Scratch, cgmr, write_demos};
+use common::{Scratch, cgmr, learn, write_demos};
 
 /// A small learned 2-D model in `scratch`; returns (demos, model) paths.
 fn learned(scratch: &Scratch) -> (std::path::PathBuf, std::path::PathBuf) {
     let (demos, model) = (scratch.path("demos.csv"), scratch.path("model.cgmr"));
     write_demos(&demos, &[3.0, 4.0], 10.0, 60, 0.05);
-    cgmr(&[
-        "learn".as_ref(),
-        demos.as_os_str(),
-        "-o".as_ref(),
-        model.as_os_str(),
-        "--components".as_ref(),
-        "1..3".as_ref(),
-    ])
-    .ok();
+    learn(&demos, &model, &["--components", "1..3"]).ok();
     (demos, model)
 }
 
@@ -47,29 +39,12 @@ fn csv_errors_name_their_line() {
     let bad = scratch.path("bad.csv");
     std::fs::write(&bad, "demo,t,x1,x2\na,0,1,2\na,0.1,1,oops\n").unwrap();
     let model = scratch.path("model.cgmr");
-    let run = cgmr(&[
-        "learn".as_ref(),
-        bad.as_os_str(),
-        "-o".as_ref(),
-        model.as_os_str(),
-    ]);
+    let run = learn(&bad, &model, &[]);
     run.fails(1, "line 3: field 4 `oops` is not a number");
     assert!(!model.exists());
     std::fs::write(&bad, "demo,t,x1\na,0,1\na,0,2\n").unwrap();
-    cgmr(&[
-        "learn".as_ref(),
-        bad.as_os_str(),
-        "-o".as_ref(),
-        model.as_os_str(),
-    ])
-    .fails(1, "line 3");
-    cgmr(&[
-        "learn".as_ref(),
-        scratch.path("missing.csv").as_os_str(),
-        "-o".as_ref(),
-        model.as_os_str(),
-    ])
-    .fails(1, "cannot read demonstrations");
+    learn(&bad, &model, &[]).fails(1, "line 3");
+    learn(&scratch.path("missing.csv"), &model, &[]).fails(1, "cannot read demonstrations");
 }
 
 #[test]
@@ -102,15 +77,7 @@ fn points_of_the_wrong_dimension_or_not_numbers() {
         "0,0,0".as_ref(),
     ])
     .fails(2, "--target has 3 coordinates");
-    cgmr(&[
-        "learn".as_ref(),
-        demos.as_os_str(),
-        "-o".as_ref(),
-        scratch.path("other.cgmr").as_os_str(),
-        "--target".as_ref(),
-        "1".as_ref(),
-    ])
-    .fails(
+    learn(&demos, &scratch.path("other.cgmr"), &["--target", "1"]).fails(
         2,
         "--target has 1 coordinates, but the demonstrations are 2-dimensional",
     );
@@ -126,21 +93,12 @@ fn bad_settings_are_usage_errors() {
     let scratch = Scratch::new("bad-settings");
     let (demos, model) = learned(&scratch);
     let out = scratch.path("m.cgmr");
-    let learn = |extra: &[&str]| {
-        let mut args = vec![
-            "learn".as_ref(),
-            demos.as_os_str(),
-            "-o".as_ref(),
-            out.as_os_str(),
-        ];
-        args.extend(extra.iter().map(std::ffi::OsStr::new));
-        cgmr(&args)
-    };
-    learn(&["--components", "0..3"]).fails(2, "not a range of component counts");
-    learn(&["--components", "5..2"]).fails(2, "not a range of component counts");
-    learn(&["--rate", "-1"]).fails(2, "rate");
-    learn(&["--subsample", "0"]).fails(2, "subsample");
-    learn(&["--measure", "l7"]).fails(2, "invalid value 'l7'");
+    let learn_with = |options: &[&str]| learn(&demos, &out, options);
+    learn_with(&["--components", "0..3"]).fails(2, "not a range of component counts");
+    learn_with(&["--components", "5..2"]).fails(2, "not a range of component counts");
+    learn_with(&["--rate", "-1"]).fails(2, "rate");
+    learn_with(&["--subsample", "0"]).fails(2, "subsample");
+    learn_with(&["--measure", "l7"]).fails(2, "invalid value 'l7'");
     cgmr(&[
         "rollout".as_ref(),
         model.as_os_str(),
@@ -169,13 +127,7 @@ fn unwritable_outputs() {
     let scratch = Scratch::new("unwritable");
     let (demos, model) = learned(&scratch);
     let nowhere = scratch.path("no/such/dir/out");
-    cgmr(&[
-        "learn".as_ref(),
-        demos.as_os_str(),
-        "-o".as_ref(),
-        nowhere.as_os_str(),
-    ])
-    .fails(1, "cannot write model");
+    learn(&demos, &nowhere, &[]).fails(1, "cannot write model");
     cgmr(&[
         "rollout".as_ref(),
         model.as_os_str(),

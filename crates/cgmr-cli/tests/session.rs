@@ -3,25 +3,19 @@
 
 mod common;
 
-use common::{Scratch, cgmr, distance, read_table, write_demos};
+use cgmr::core::distance;
+use common::{Scratch, cgmr, learn, read_table, write_demos};
 
-/// Runs the session in `dim` dimensions and checks each command's output.
-fn session(name: &str, target: &[f64], start: &[f64]) {
+/// Runs the session in `dim` dimensions, with `learn_options` added to `learn`, and checks
+/// each command's output.
+fn session(name: &str, target: &[f64], start: &[f64], learn_options: &[&str], max_k: u64) {
     let scratch = Scratch::new(name);
     let (demos, model) = (scratch.path("demos.csv"), scratch.path("model.cgmr"));
     let dim = target.len();
     write_demos(&demos, target, 40.0, 150, 0.02);
 
     // learn: the report, the model file.
-    let out = cgmr(&[
-        "learn".as_ref(),
-        demos.as_os_str(),
-        "-o".as_ref(),
-        model.as_os_str(),
-        "--components".as_ref(),
-        "1..6".as_ref(),
-    ])
-    .ok();
+    let out = learn(&demos, &model, learn_options).ok();
     assert!(
         out.contains(&format!("read 3 demonstrations ({dim}-D, 450 samples)")),
         "{out}"
@@ -48,7 +42,7 @@ fn session(name: &str, target: &[f64], start: &[f64]) {
     .unwrap();
     assert_eq!(json["dim"], dim);
     let k = json["n_components"].as_u64().unwrap();
-    assert!((1..=6).contains(&k));
+    assert!((1..=max_k).contains(&k));
     assert_eq!(json["components"].as_array().unwrap().len() as u64, k);
     assert!(json["certified_rate"].as_f64().unwrap() > 0.0);
     let stored: Vec<f64> = serde_json::from_value(json["target"].clone()).unwrap();
@@ -173,12 +167,20 @@ fn session(name: &str, target: &[f64], start: &[f64]) {
     assert_eq!(json["grid"]["starts"], grid);
 }
 
+/// The README's session (its demonstrations are `cargo run -p cgmr --example
+/// synthetic_csv -- 2`), with the default component range.
 #[test]
 fn planar_session() {
-    session("planar", &[30.0, -20.0], &[-10.0, 35.0]);
+    session("planar", &[30.0, -20.0], &[-10.0, 35.0], &[], 15);
 }
 
 #[test]
 fn spatial_session() {
-    session("spatial", &[5.0, 5.0, 10.0], &[60.0, -10.0, 30.0]);
+    session(
+        "spatial",
+        &[5.0, 5.0, 10.0],
+        &[60.0, -10.0, 30.0],
+        &["--components", "1..6"],
+        6,
+    );
 }

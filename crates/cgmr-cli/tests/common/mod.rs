@@ -120,11 +120,14 @@ pub fn read_table(text: &str) -> (Vec<String>, Vec<Vec<String>>) {
     (header, rows)
 }
 
-/// Euclidean distance.
-pub fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
+/// Runs `cgmr learn demos -o model` with `options` added.
+pub fn learn(demos: &Path, model: &Path, options: &[&str]) -> Run {
+    let mut args = vec![
+        "learn".as_ref(),
+        demos.as_os_str(),
+        "-o".as_ref(),
+        model.as_os_str(),
+    ];
+    args.extend(options.iter().map(std::ffi::OsStr::new));
+    cgmr(&args)
 }
