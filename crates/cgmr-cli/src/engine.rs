@@ -90,6 +90,9 @@ pub fn learn_config(settings: &LearnSettings) -> Result<CgmrConfig, cgmr::Error>
         builder = builder.gamma(gamma);
     }
     if let Some(seed) = settings.seed {
+        // TODO(merge): this replaces the whole EM configuration by the default one with
+        // this seed; once `learn` derives `reg_covar` from the data, a seed setter on
+        // `CgmrConfigBuilder` (or `CgmrConfig::to_builder`) should change the seed alone.
         builder = builder.em(EmConfig::builder(1).seed(seed).build()?);
     }
     if let Some(step) = settings.subsample {
