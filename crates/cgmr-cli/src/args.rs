@@ -10,7 +10,14 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 /// Exit codes: 0 success, 1 the command failed (a file that cannot be read, is not what it
 /// should be, or cannot be written; learning that fails), 2 the command line is wrong.
 #[derive(Debug, Parser)]
-#[command(name = "cgmr", version, about, long_about = None)]
+#[command(
+    name = "cgmr",
+    version,
+    about = "Learn stable point-to-point motions from demonstrations with Contracting GMR",
+    after_help = "Exit codes: 0 success; 1 the command failed (a file that cannot be read, is not \
+                  what it should be or cannot be written; learning that fails); 2 the command \
+                  line is wrong."
+)]
 pub struct Cli {
     /// What to do.
     #[command(subcommand)]
