@@ -13,10 +13,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 #[command(
     name = "cgmr",
     version,
-    about = "Learn stable point-to-point motions from demonstrations with Contracting GMR",
-    after_help = "Exit codes: 0 success; 1 the command failed (a file that cannot be read, is not \
-                  what it should be or cannot be written; learning that fails); 2 the command \
-                  line is wrong."
+    about = "Learn stable point-to-point motions from demonstrations with Contracting GMR"
 )]
 pub struct Cli {
     /// What to do.
