@@ -7,32 +7,9 @@
 use std::error::Error;
 use std::time::{Duration, Instant};
 
+use cgmr_data::synthetic::{Shape, SyntheticConfig};
 use cgmr_data::{Demonstration, read_csv, write_csv};
 use cgmr_sim::{CgmrConfig, CgmrModel};
-
-/// The demonstration data of this example, made up here: three approaches to (0, 0) along
-/// an "S" from around (40, 20) mm, 2 s at 100 Hz.
-fn synthetic_demonstrations() -> Result<Vec<Demonstration>, Box<dyn Error>> {
-    (0..3)
-        .map(|i| {
-            let times: Vec<f64> = (0..=200).map(|j| j as f64 * 0.01).collect();
-            let positions = times
-                .iter()
-                .flat_map(|t| {
-                    let u = t / 2.0;
-                    let s = u * u * (3.0 - 2.0 * u);
-                    let r = 1.0 - s;
-                    let lateral = 20.0 + 2.0 * i as f64;
-                    [
-                        r * (40.0 - 3.0 * i as f64),
-                        lateral * r * (2.0 * std::f64::consts::PI * s).cos(),
-                    ]
-                })
-                .collect();
-            Ok(Demonstration::from_positions(times, positions, 2)?)
-        })
-        .collect()
-}
 
 fn main() -> Result<(), Box<dyn Error>> {
     let dir = std::env::temp_dir().join(format!("cgmr-control-loop-{}", std::process::id()));
@@ -40,7 +17,15 @@ fn main() -> Result<(), Box<dyn Error>> {
     let (csv, model_file) = (dir.join("demos.csv"), dir.join("model.cgmr"));
 
     // 1. The demonstrations as a user would have them: a CSV file.
-    write_csv(&synthetic_demonstrations()?, std::fs::File::create(&csv)?)?;
+    // Made up here: three S-shaped approaches to (0, 0) from about (40, 0) mm, 2 s at 100 Hz.
+    let made_up = SyntheticConfig::builder()
+        .shape(Shape::SCurve)
+        .samples(200)
+        .dt(0.01)
+        .scale(40.0)
+        .build()?
+        .generate()?;
+    write_csv(&made_up, std::fs::File::create(&csv)?)?;
     let demos: Vec<Demonstration> = read_csv(&csv)?
         .into_iter()
         .map(|named| named.demonstration)
@@ -65,8 +50,8 @@ fn main() -> Result<(), Box<dyn Error>> {
 
     // 3. The loop: 1 kHz, the robot follows the command up to its speed limit.
     let dt = 1e-3;
-    let speed_limit = 60.0; // mm/s, about twice the demonstrations' peak speed
-    let mut x = vec![45.0, 10.0];
+    let speed_limit = 40.0; // mm/s, below the demonstrations' peak speed of about 60
+    let mut x = vec![42.0, 5.0];
     let mut controller = model.controller(&x)?;
     let mut command = [0.0; 2];
     let (mut ticks, mut total, mut worst) = (0u32, Duration::ZERO, Duration::ZERO);

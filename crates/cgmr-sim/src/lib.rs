@@ -1,37 +1,28 @@
 //! # cgmr-sim
 //!
 //! The Contracting-GMR system of the paper, made usable: [`CgmrConfig::learn`] turns
-//! demonstrations into a [`CgmrModel`] that reaches its target from anywhere, and
-//! [`CgmrModel::rollout`] simulates it.
+//! demonstrations into a [`CgmrModel`] that reaches its target from anywhere; a
+//! [`Controller`] runs it online, one allocation-free [`Controller::tick`] per control
+//! period; [`CgmrModel::rollout`] simulates it (a controller driving a velocity-controlled
+//! point).
 //!
 //! The controlled field is the paper's (6) with the target law of errata E3,
 //! `xdot = f(x) + omega sum_k h^k(x) [U^k (x - x*) - (A^k x* + b^k)]`, where `f` is the GMR
 //! field (1), `U^k` are diagonal gains certified by `max_k mu(A^k + U^k) <= -rate`
 //! (`cgmr-contraction`), and `omega` follows the activation law (7): it tracks `c(x)` (0 in
 //! the demonstration area `D_r`, 1 elsewhere; `cgmr-region`) until `t_max`, and is 1 from
-//! then on. [`VectorField`] is the interface shared with the plain GMR and the baselines;
-//! [`rollout`] and [`Stepper`] integrate any of them (explicit Euler or RK4), allocation-free
-//! per step.
+//! then on. Every trajectory then converges to `x*` at the certified rate. The model with a
+//! fixed or steady-state `omega` is a [`ControlledField`], a `cgmr_core::VectorField` like
+//! the plain [`GmrField`]. [`limits`] are the ranges every model is checked against, on
+//! construction and when loaded from a file.
 //!
 //! ```
-//! use cgmr_data::Demonstration;
 //! use cgmr_core::RolloutConfig;
+//! use cgmr_data::synthetic::SyntheticConfig;
 //! use cgmr_sim::CgmrConfig;
 //!
-//! // Three demonstrations of a curved approach to the origin, made up here.
-//! let demos: Vec<Demonstration> = (0..3)
-//!     .map(|i| {
-//!         let times: Vec<f64> = (0..200).map(|j| j as f64 * 0.01).collect();
-//!         let positions = times
-//!             .iter()
-//!             .flat_map(|t| {
-//!                 let s = (-1.5 * t).exp();
-//!                 [10.0 * s + i as f64 * 0.5, 5.0 * s * (2.0 * t).cos()]
-//!             })
-//!             .collect();
-//!         Demonstration::from_positions(times, positions, 2)
-//!     })
-//!     .collect::<Result<_, _>>()?;
+//! // Three made-up demonstrations of a curved approach to the origin from about (10, 5).
+//! let demos = SyntheticConfig::default().generate()?;
 //!
 //! let config = CgmrConfig::builder().components(1..=4).build()?;
 //! let (model, report) = config.learn(&demos)?;
@@ -39,6 +30,17 @@
 //!
 //! let rollout = model.rollout(&[10.0, 5.0], &RolloutConfig::default())?;
 //! assert!(rollout.trajectory.converged());
+//!
+//! // Online: state in, commanded velocity out, every millisecond.
+//! let mut x = [10.0, 5.0];
+//! let mut controller = model.controller(&x)?;
+//! let mut velocity = [0.0; 2];
+//! for _ in 0..1000 {
+//!     let tick = controller.tick(&x, 0.001, &mut velocity)?;
+//!     assert!((0.0..=1.0).contains(&tick.omega));
+//!     x[0] += 0.001 * velocity[0];
+//!     x[1] += 0.001 * velocity[1];
+//! }
 //! // From far away too: the controller is on outside the demonstration area.
 //! assert!(model.rollout(&[-300.0, 800.0], &RolloutConfig::default())?.trajectory.converged());
 //! # Ok::<(), Box<dyn std::error::Error>>(())
@@ -53,7 +55,9 @@ mod system;
 
 pub use error::SimError;
 pub use field::GmrField;
-// Transitional re-exports: these moved to `cgmr-core`; import them from there.
+// Transitional re-exports: these moved to `cgmr-core`; import them from there. Nothing in
+// cgmr-sim uses them any more; cgmr-baselines, cgmr-eval and xtask still do.
+// TODO(lead): remove at merge, once those import from cgmr-core.
 #[doc(no_inline)]
 pub use cgmr_core::{
     DEFAULT_FIELD_TIME_CAP, Integrator, Outcome, RolloutConfig, RolloutConfigBuilder, Stepper,

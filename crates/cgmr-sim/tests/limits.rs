@@ -8,29 +8,23 @@
 use cgmr_contraction::GainConfig;
 use cgmr_core::{CoreError, Outcome, RolloutConfig, Tolerance};
 use cgmr_data::Demonstration;
+use cgmr_data::synthetic::SyntheticConfig;
 use cgmr_gmm::GaussianMixture;
 use cgmr_region::DemonstrationArea;
 use cgmr_sim::{Activation, CgmrConfig, CgmrModel, SimError};
 
-/// Demonstrations of a curved approach to `offset`, positions scaled by `scale` and times
-/// by `time_scale`.
+/// Demonstrations of a curved approach to `offset` (about 30 units long, 3 s at 50 Hz),
+/// positions scaled by `scale` and times by `time_scale`.
 fn demos(scale: f64, time_scale: f64, offset: [f64; 2]) -> Vec<Demonstration> {
-    (0..3)
-        .map(|i| {
-            let times: Vec<f64> = (0..150).map(|j| j as f64 * 0.02 * time_scale).collect();
-            let positions = (0..150)
-                .flat_map(|j| {
-                    let t = j as f64 * 0.02;
-                    let s = (-1.2 * t).exp();
-                    [
-                        offset[0] + scale * 30.0 * s * (1.0 + 0.05 * i as f64),
-                        offset[1] + scale * 20.0 * s * (3.0 * t).sin(),
-                    ]
-                })
-                .collect();
-            Demonstration::from_positions(times, positions, 2).unwrap()
-        })
-        .collect()
+    SyntheticConfig::builder()
+        .samples(150)
+        .dt(0.02 * time_scale)
+        .scale(30.0 * scale)
+        .target(offset.to_vec())
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap()
 }
 
 fn learn(demos: &[Demonstration], gain: Option<GainConfig>) -> Result<CgmrModel, SimError> {

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use cgmr_core::{CoreError, RolloutConfig};
 use cgmr_data::Demonstration;
+use cgmr_data::synthetic::{Shape, SyntheticConfig};
 use cgmr_region::RegionError;
 use cgmr_sim::{CgmrConfig, CgmrModel, SimError};
 
@@ -39,22 +40,15 @@ fn allocated() -> usize {
 }
 
 fn demos() -> Vec<Demonstration> {
-    (0..3)
-        .map(|i| {
-            let times: Vec<f64> = (0..150).map(|j| j as f64 * 0.02).collect();
-            let positions = times
-                .iter()
-                .flat_map(|t| {
-                    let s = (-1.2 * t).exp();
-                    [
-                        30.0 * s * (1.0 + 0.05 * i as f64),
-                        20.0 * s * (3.0 * t).sin(),
-                    ]
-                })
-                .collect();
-            Demonstration::from_positions(times, positions, 2).unwrap()
-        })
-        .collect()
+    SyntheticConfig::builder()
+        .shape(Shape::SCurve)
+        .samples(150)
+        .dt(0.02)
+        .scale(30.0)
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap()
 }
 
 fn model() -> CgmrModel {

@@ -12,12 +12,11 @@ pub use cgmr_gmm::{ComponentScore, Criterion, EmConfig};
 pub use cgmr_sim::{CgmrConfig, CgmrConfigBuilder, LearnReport, StageTimings};
 
 // The model and running it.
-pub use cgmr_sim::{Activation, CgmrModel, CgmrRollout};
-// TODO(merge): the online controller of branch `sim`: `pub use cgmr_sim::Controller;`
 pub use cgmr_core::{
     DynamicalSystem, Integrator, Outcome, RolloutConfig, RolloutConfigBuilder, Tolerance,
     Trajectory, VectorField,
 };
+pub use cgmr_sim::{Activation, CgmrModel, CgmrRollout, Controller, Tick};
 
 // Regions.
 pub use cgmr_region::{DemonstrationArea, Region, Regions, TargetBall};

@@ -41,16 +41,8 @@ pub struct Tick {
 /// [`Controller::new`] for a controller that owns a share of its model.
 ///
 /// ```
-/// # use cgmr_data::Demonstration;
 /// # use cgmr_sim::CgmrConfig;
-/// # let demos: Vec<Demonstration> = (0..2).map(|i| {
-/// #     let times: Vec<f64> = (0..100).map(|j| j as f64 * 0.02).collect();
-/// #     let positions = times.iter().flat_map(|t| {
-/// #         let s = (-1.5 * t).exp();
-/// #         [10.0 * s + i as f64, 5.0 * s * (2.0 * t).cos()]
-/// #     }).collect();
-/// #     Demonstration::from_positions(times, positions, 2)
-/// # }).collect::<Result<_, _>>()?;
+/// # let demos = cgmr_data::synthetic::SyntheticConfig::default().generate()?;
 /// # let (model, _) = CgmrConfig::builder().components(1..=3).build()?.learn(&demos)?;
 /// let dt = 0.001;
 /// let mut x = vec![10.0, 5.0];
