@@ -9,26 +9,20 @@ use std::hint::black_box;
 
 use cgmr_core::{Integrator, RolloutConfig, Stepper};
 use cgmr_data::Demonstration;
+use cgmr_data::synthetic::{Shape, SyntheticConfig};
 use cgmr_sim::{CgmrConfig, CgmrModel};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn synthetic() -> Vec<Demonstration> {
-    (0..3)
-        .map(|i| {
-            let times: Vec<f64> = (0..1000).map(|j| j as f64 * 0.004).collect();
-            let positions = times
-                .iter()
-                .flat_map(|t| {
-                    let s = (-1.0 * t).exp();
-                    [
-                        -120.0 * s * (1.0 + 0.03 * i as f64),
-                        60.0 * s * (2.0 * t).sin(),
-                    ]
-                })
-                .collect();
-            Demonstration::from_positions(times, positions, 2).unwrap()
-        })
-        .collect()
+    SyntheticConfig::builder()
+        .shape(Shape::SCurve)
+        .samples(1000)
+        .dt(0.004)
+        .scale(120.0)
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap()
 }
 
 fn demos() -> (&'static str, Vec<Demonstration>) {

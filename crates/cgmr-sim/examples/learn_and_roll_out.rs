@@ -1,36 +1,21 @@
 //! Learns a C-GMR model from demonstrations made up here, rolls it out from three starts
 //! and prints where they end.
 //!
-//! `cargo run -p cgmr-sim --example quickstart`
+//! `cargo run -p cgmr-sim --example learn_and_roll_out`
 
 use cgmr_core::RolloutConfig;
-use cgmr_data::Demonstration;
+use cgmr_data::synthetic::{Shape, SyntheticConfig};
 use cgmr_sim::CgmrConfig;
 
-/// A "C"-shaped approach to the origin: a half circle of radius 40 followed by a straight
-/// final approach, three demonstrations with small offsets, 100 Hz for 3 s.
-fn demonstrations() -> Result<Vec<Demonstration>, cgmr_data::DataError> {
-    (0..3)
-        .map(|i| {
-            let offset = (i as f64 - 1.0) * 2.0;
-            let times: Vec<f64> = (0..300).map(|j| j as f64 * 0.01).collect();
-            let positions = times
-                .iter()
-                .flat_map(|&t| {
-                    // Progress s from 0 to 1 with a smooth stop at the end.
-                    let s = 1.0 - (1.0 - t / 3.0).powi(3);
-                    let angle = std::f64::consts::PI * s;
-                    let radius = (40.0 + offset) * (1.0 - s);
-                    [-radius * angle.sin(), radius * angle.cos()]
-                })
-                .collect();
-            Demonstration::from_positions(times, positions, 2)
-        })
-        .collect()
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let demos = demonstrations()?;
+    // Made up here: three spiralling approaches to the origin from about (40, 0), 3 s at 100 Hz.
+    let demos = SyntheticConfig::builder()
+        .shape(Shape::Spiral)
+        .samples(300)
+        .dt(0.01)
+        .scale(40.0)
+        .build()?
+        .generate()?;
     let config = CgmrConfig::builder().subsample(3).build()?;
     let (model, report) = config.learn(&demos)?;
     println!(
