@@ -497,7 +497,7 @@ mod tests {
         assert_eq!(a.last(), b.last());
         assert_eq!(a.duration(), b.duration());
         let n = a.len() - 1;
-        assert_eq!(b.len(), n / 7 + 1 + usize::from(n % 7 != 0));
+        assert_eq!(b.len(), n / 7 + 1 + usize::from(!n.is_multiple_of(7)));
         for (j, i) in (0..a.len()).step_by(7).enumerate() {
             assert_eq!(b.position(j), a.position(i));
             assert_eq!(b.times()[j], a.times()[i]);

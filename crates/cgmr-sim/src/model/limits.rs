@@ -218,7 +218,7 @@ impl StepBound {
         if !line && spectral_sq > 0.0 {
             max_dt = max_dt.min(rate / spectral_sq);
         }
-        if !(max_dt > 0.0) || !stiffness.is_finite() || !spectral_sq.is_finite() {
+        if max_dt.is_nan() || max_dt <= 0.0 || !stiffness.is_finite() || !spectral_sq.is_finite() {
             return Err(SimError::OutOfRange {
                 what: "stiffness (largest diagonal or spectral norm of A^k + U^k)",
                 value: stiffness.max(spectral_sq),

@@ -82,10 +82,7 @@ fn drive<M: Deref<Target = CgmrModel>>(
 
     // Recorded steps to the cap: the explicit one, or (decided at the switch) the certified
     // one. Before the switch at most ceil(t_max / dt) + 1 steps are needed.
-    let mut last_step = match config.max_time() {
-        Some(cap) => Some(saturating_count(cap / dt)),
-        None => None,
-    };
+    let mut last_step = config.max_time().map(|cap| saturating_count(cap / dt));
     let planned = last_step.map_or((t_max / dt).ceil() + 1.0, |n| n as f64);
     config.check_steps(planned * sub)?;
     config.check_samples(saturating_count(planned))?;
