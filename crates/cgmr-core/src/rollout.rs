@@ -182,7 +182,8 @@ impl RolloutConfig {
     /// [`RolloutConfig::keep_every`]-th; a rollout keeps its last sample as well).
     #[inline]
     pub fn keeps(&self, step: u64) -> bool {
-        step.is_multiple_of(self.keep_every)
+        // Skip the division in the common case.
+        self.keep_every == 1 || step.is_multiple_of(self.keep_every)
     }
 
     /// Checks that `steps` integration steps (sub-steps included; a real number, so that

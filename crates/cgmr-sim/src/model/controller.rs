@@ -160,24 +160,17 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
     /// [`CoreError::DimensionMismatch`] for a state or velocity buffer of the wrong length,
     /// [`CoreError::NonFinite`] for a non-finite state, [`CoreError::InvalidParameter`] for a
     /// `dt` that is not finite and positive; the controller is unchanged.
+    #[inline]
     pub fn tick(&mut self, x: &[f64], dt: f64, velocity: &mut [f64]) -> Result<Tick, SimError> {
         let m = self.model.dim();
-        if velocity.len() != m {
-            return Err(CoreError::DimensionMismatch {
-                what: "velocity buffer",
-                expected: m,
-                actual: velocity.len(),
-            }
-            .into());
-        }
-        check_point("state", x, m)?;
-        if !(dt > 0.0 && dt.is_finite()) {
-            return Err(CoreError::InvalidParameter {
-                parameter: "dt",
-                value: dt,
-                expected: "a finite value > 0",
-            }
-            .into());
+        // One cheap pass on the happy path; the error is worked out off it.
+        let valid = velocity.len() == m
+            && x.len() == m
+            && x.iter().all(|v| v.is_finite())
+            && dt > 0.0
+            && dt.is_finite();
+        if !valid {
+            return Err(tick_error(m, x, dt, velocity));
         }
         Ok(self.tick_unchecked(x, dt, velocity))
     }
@@ -232,7 +225,7 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
         } else {
             let c = region.activation();
             if self.decay.0 != dt {
-                self.decay = (dt, (-model.activation.gamma * dt).exp());
+                self.decay = (dt, decay_factor(model.activation.gamma, dt));
             }
             self.omega = c + (self.omega - c) * self.decay.1;
         }
@@ -311,4 +304,35 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
     pub fn certified_distance(&self, x: &[f64]) -> f64 {
         super::certified_norm(self.model.gains.config().measure(), x, self.target())
     }
+}
+
+/// `e^(-gamma dt)`, out of line: computed once per distinct `dt`, and kept out of the
+/// tick so that the compiler does not evaluate it on every tick.
+#[cold]
+#[inline(never)]
+fn decay_factor(gamma: f64, dt: f64) -> f64 {
+    (-gamma * dt).exp()
+}
+
+/// The error of a tick whose inputs failed the quick check.
+#[cold]
+#[inline(never)]
+fn tick_error(m: usize, x: &[f64], dt: f64, velocity: &[f64]) -> SimError {
+    if velocity.len() != m {
+        return CoreError::DimensionMismatch {
+            what: "velocity buffer",
+            expected: m,
+            actual: velocity.len(),
+        }
+        .into();
+    }
+    if let Err(e) = check_point("state", x, m) {
+        return e.into();
+    }
+    CoreError::InvalidParameter {
+        parameter: "dt",
+        value: dt,
+        expected: "a finite value > 0",
+    }
+    .into()
 }

@@ -268,6 +268,7 @@ impl CgmrModel {
     ///
     /// # Panics
     /// If a length does not match.
+    #[inline]
     #[track_caller]
     pub fn classify(&self, x: &[f64], ball: &TargetBall, scratch: &mut CgmrScratch) -> Region {
         self.gmr.evaluate(x, &mut scratch.gmr);
@@ -280,6 +281,7 @@ impl CgmrModel {
     ///
     /// # Panics
     /// If a length does not match the model.
+    #[inline]
     #[track_caller]
     pub fn controlled_velocity(
         &self,

@@ -141,7 +141,11 @@ fn drive<M: Deref<Target = CgmrModel>>(
         if let Some(outcome) = done {
             break 'run outcome;
         }
-        previous.copy_from_slice(&x);
+        // The state before the step: for the stuck test (after the switch) and to end a
+        // diverging rollout on its last finite sample (when this one is not kept).
+        if switched_before || !kept {
+            previous.copy_from_slice(&x);
+        }
         previous_step_switched = switched_before;
         for s in 0..substeps {
             if s > 0 {
