@@ -42,6 +42,8 @@ mod field;
 mod integrate;
 mod rollout;
 mod system;
+#[cfg(test)]
+mod test_fields;
 mod trajectory;
 
 pub use error::{

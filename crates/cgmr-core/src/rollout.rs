@@ -378,19 +378,7 @@ pub fn rollout<F: VectorField>(
 mod tests {
     use super::*;
 
-    /// `xdot = -x` in 2-D.
-    struct Decay;
-    impl VectorField for Decay {
-        type Scratch = ();
-        fn dim(&self) -> usize {
-            2
-        }
-        fn scratch(&self) {}
-        fn velocity(&self, x: &[f64], out: &mut [f64], _: &mut ()) {
-            out[0] = -x[0];
-            out[1] = -x[1];
-        }
-    }
+    use crate::test_fields::Decay;
 
     #[test]
     fn euler_and_rk4_track_the_exponential() {

@@ -164,18 +164,7 @@ mod tests {
     use super::*;
     use crate::Outcome;
 
-    struct Decay;
-    impl VectorField for Decay {
-        type Scratch = ();
-        fn dim(&self) -> usize {
-            2
-        }
-        fn scratch(&self) {}
-        fn velocity(&self, x: &[f64], out: &mut [f64], _: &mut ()) {
-            out[0] = -x[0];
-            out[1] = -x[1];
-        }
-    }
+    use crate::test_fields::Decay;
 
     #[test]
     fn a_field_system_applies_its_cap_and_checks_paths() {

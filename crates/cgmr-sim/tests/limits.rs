@@ -74,6 +74,17 @@ fn diagonal(values: [f64; 4]) -> Vec<f64> {
     c
 }
 
+/// `model` with other activation settings.
+fn with_activation(model: &CgmrModel, activation: Activation) -> Result<CgmrModel, SimError> {
+    CgmrModel::new(
+        model.gmr().clone(),
+        model.gains().config(),
+        model.area().clone(),
+        model.target().to_vec(),
+        activation,
+    )
+}
+
 fn is_out_of_range(result: &Result<CgmrModel, SimError>) -> bool {
     matches!(result, Err(SimError::OutOfRange { .. }))
 }
@@ -222,14 +233,7 @@ fn any_gamma_converges() {
             gamma,
             ..model.activation().clone()
         };
-        let changed = CgmrModel::new(
-            model.gmr().clone(),
-            model.gains().config(),
-            model.area().clone(),
-            model.target().to_vec(),
-            activation,
-        )
-        .unwrap();
+        let changed = with_activation(&model, activation).unwrap();
         for start in [[30.0, 0.0], [-300.0, 500.0]] {
             let r = changed.rollout(&start, &RolloutConfig::default()).unwrap();
             assert!(r.trajectory.converged(), "gamma {gamma} from {start:?}");
@@ -241,16 +245,7 @@ fn any_gamma_converges() {
             gamma: bad,
             ..model.activation().clone()
         };
-        assert!(
-            CgmrModel::new(
-                model.gmr().clone(),
-                model.gains().config(),
-                model.area().clone(),
-                model.target().to_vec(),
-                activation,
-            )
-            .is_err()
-        );
+        assert!(with_activation(&model, activation).is_err());
     }
 }
 
@@ -297,13 +292,7 @@ fn activation_settings_are_checked() {
             ..model.activation().clone()
         };
         assert!(matches!(
-            CgmrModel::new(
-                model.gmr().clone(),
-                model.gains().config(),
-                model.area().clone(),
-                model.target().to_vec(),
-                activation,
-            ),
+            with_activation(&model, activation),
             Err(SimError::Core(CoreError::InvalidParameter {
                 parameter: "ball_fraction",
                 ..

@@ -6,7 +6,7 @@ use cgmr_core::{Outcome, RolloutConfig, Stepper, Trajectory, distance, saturatin
 use cgmr_region::{Region, TargetBall};
 use serde::{Deserialize, Serialize};
 
-use super::{CgmrModel, Controller};
+use super::{CgmrModel, Controller, Tick};
 use crate::SimError;
 
 /// A C-GMR rollout: the trajectory, and per kept sample `omega` and the region.
@@ -106,23 +106,31 @@ fn drive<M: Deref<Target = CgmrModel>>(
         rollout.regions.push(region);
     };
 
+    // One controller tick at sub-step `s` of recorded step `n`; sets the cap when the
+    // controller switches on for good (if the config sets none).
+    let tick = |controller: &mut Controller<M>,
+                x: &[f64],
+                velocity: &mut [f64],
+                last_step: &mut Option<u64>,
+                n: u64,
+                s: u64|
+     -> Result<Tick, SimError> {
+        let switched_before = controller.is_switched();
+        let tick = controller.tick_unchecked(x, h, velocity);
+        if tick.switched && !switched_before && last_step.is_none() {
+            *last_step = Some(cap_after_switch(
+                controller, x, tolerance, n, s, substeps, config,
+            )?);
+        }
+        Ok(tick)
+    };
+
     let mut n: u64 = 0;
     // Whether the controller was on for good during the whole previous recorded step.
     let mut previous_step_switched = false;
     let outcome = 'run: loop {
         let switched_before = controller.is_switched();
-        let sample = controller.tick_unchecked(&x, h, &mut velocity);
-        if sample.switched && !switched_before && last_step.is_none() {
-            last_step = Some(cap_after_switch(
-                &controller,
-                &x,
-                tolerance,
-                n,
-                0,
-                substeps,
-                config,
-            )?);
-        }
+        let sample = tick(&mut controller, &x, &mut velocity, &mut last_step, n, 0)?;
         let done = if distance(&x, &target) <= tolerance {
             Some(Outcome::Converged)
         } else if previous_step_switched && x == previous {
@@ -149,19 +157,7 @@ fn drive<M: Deref<Target = CgmrModel>>(
         previous_step_switched = switched_before;
         for s in 0..substeps {
             if s > 0 {
-                let switched_before = controller.is_switched();
-                let tick = controller.tick_unchecked(&x, h, &mut velocity);
-                if tick.switched && !switched_before && last_step.is_none() {
-                    last_step = Some(cap_after_switch(
-                        &controller,
-                        &x,
-                        tolerance,
-                        n,
-                        s,
-                        substeps,
-                        config,
-                    )?);
-                }
+                tick(&mut controller, &x, &mut velocity, &mut last_step, n, s)?;
             }
             // The held command law does not depend on time.
             stepper.step(0.0, h, &mut x, &velocity, |_, y, out| {
