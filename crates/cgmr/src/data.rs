@@ -1,5 +1,3 @@
-//! Demonstrations: everything of `cgmr-data`, plus [`synthetic`] demonstrations.
+//! Demonstrations: everything of `cgmr-data` (CSV, LASA, [`synthetic`] demonstrations).
 
 pub use cgmr_data::*;
-
-pub mod synthetic;
