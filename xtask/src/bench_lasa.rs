@@ -3,8 +3,9 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
+use cgmr_bench::{BenchConfig, BenchError, BenchOutput, BenchReport, Method};
 use cgmr_data::lasa::{MULTI_PATTERN, SINGLE_PATTERN};
-use cgmr_eval::{BenchConfig, BenchError, BenchOutput, BenchReport, Method, Summary};
+use cgmr_eval::Summary;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::figures::{self, Fig4Panel, QuantileRow};
@@ -282,12 +283,12 @@ type BarFigure = (
     &'static str,
     &'static str,
     &'static str,
-    fn(&cgmr_eval::RowSummary) -> Summary,
+    fn(&cgmr_bench::RowSummary) -> Summary,
 );
 
 fn quantile_rows(
     report: &BenchReport,
-    pick: fn(&cgmr_eval::RowSummary) -> Summary,
+    pick: fn(&cgmr_bench::RowSummary) -> Summary,
 ) -> Vec<QuantileRow> {
     report
         .methods

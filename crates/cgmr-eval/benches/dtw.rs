@@ -2,7 +2,7 @@
 
 use std::hint::black_box;
 
-use cgmr_eval::{Trajectory, dtw_area, dtw_distance, dtw_path};
+use cgmr_eval::{Path, dtw_area, dtw_distance, dtw_path};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 /// A 1000-point planar spiral arm, scaled like a LASA motion (mm), with a phase offset so
@@ -20,8 +20,8 @@ fn curve(phase: f64) -> Vec<f64> {
 
 fn bench_dtw(c: &mut Criterion) {
     let (first, second) = (curve(0.0), curve(0.3));
-    let a = Trajectory::new(&first, 2).unwrap();
-    let b = Trajectory::new(&second, 2).unwrap();
+    let a = Path::new(2, &first).unwrap();
+    let b = Path::new(2, &second).unwrap();
     let mut group = c.benchmark_group("dtw_1000x1000_2d");
     group.bench_function("distance", |bench| {
         bench.iter(|| dtw_distance(black_box(a), black_box(b)))

@@ -6,11 +6,11 @@ use std::fmt;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum Input {
-    /// A trajectory of positions (see [`Trajectory::new`](crate::Trajectory::new)).
-    Trajectory,
+    /// A path of positions (see [`Path::new`](crate::Path::new)).
+    Path,
     /// The target point of [`final_distance`](crate::final_distance).
     Target,
-    /// The sample times of [`duration`](crate::duration).
+    /// Sample times (of [`duration`](crate::duration) or a [`TimedPath`](crate::TimedPath)).
     Times,
     /// The demonstrated velocities of a velocity error.
     DemoVelocities,
@@ -26,7 +26,7 @@ pub enum Input {
 impl fmt::Display for Input {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
-            Self::Trajectory => "trajectory",
+            Self::Path => "path",
             Self::Target => "target",
             Self::Times => "sample times",
             Self::DemoVelocities => "demonstrated velocities",
@@ -131,10 +131,10 @@ pub enum EvalError {
         /// Number of predicted velocity samples.
         predicted: usize,
     },
-    /// Trajectories passed to [`DtwAlignment::area_between`](crate::DtwAlignment::area_between)
+    /// Paths passed to [`DtwAlignment::area_between`](crate::DtwAlignment::area_between)
     /// are not the ones the alignment was computed for.
     #[error(
-        "the alignment was computed for trajectories of {expected_points:?} points \
+        "the alignment was computed for paths of {expected_points:?} points \
          and dimension {expected_dim}, got {found_points:?} points and dimension {found_dim}"
     )]
     AlignmentMismatch {
@@ -147,13 +147,25 @@ pub enum EvalError {
         /// Dimension given.
         found_dim: usize,
     },
-    /// The `n x m` direction matrix of a DTW path could not be allocated.
-    #[error("a DTW path between {first} and {second} points needs more memory than is available")]
+    /// The back-pointers of a DTW path between these curves exceed
+    /// [`MAX_ALIGNMENT_CELLS`](crate::MAX_ALIGNMENT_CELLS) or could not be allocated.
+    #[error(
+        "a DTW path between {first} and {second} points is too large \
+         (at most 2^32 cells; resample the curves or use the distance alone)"
+    )]
     AlignmentTooLarge {
-        /// Points in the first trajectory.
+        /// Points in the first path.
         first: usize,
-        /// Points in the second trajectory.
+        /// Points in the second path.
         second: usize,
+    },
+    /// A [`TimedPath`](crate::TimedPath) with a number of times other than its points.
+    #[error("{times} sample times for a path of {points} points")]
+    TimesLengthMismatch {
+        /// Points in the path.
+        points: usize,
+        /// Times given.
+        times: usize,
     },
     /// Sample times go backwards.
     #[error("sample time {index} ({current}) is earlier than the previous one ({previous})")]

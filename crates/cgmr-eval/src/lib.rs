@@ -1,29 +1,30 @@
 //! # cgmr-eval
 //!
 //! Metrics and statistics for comparing reproductions of a learned dynamical system with
-//! the demonstrations, and the LASA benchmark harness built on them.
+//! its demonstrations. Depends on std, serde and `cgmr-core` only; the LASA benchmark that
+//! uses them is the `cgmr-bench` crate.
 //!
-//! - Dynamic time warping in any dimension: [`dtw_distance`] (DTWD) and [`dtw_path`]
-//!   (the alignment, [`DtwAlignment`]).
-//! - Per-reproduction metrics on a [`Trajectory`] view: the area after DTW ([`dtw_area`]),
-//!   the swept error area ([`swept_error_area`]), the velocity error V_e
-//!   ([`velocity_error`], [`VelocityErrorAccumulator`]), [`final_distance`], [`duration`].
+//! - The views the metrics read: [`Path`] (row-major points, validated once by
+//!   [`Path::new`]) and [`TimedPath`] (a path with its sample times). Both borrow; a rollout
+//!   is a [`cgmr_core::Trajectory`] ([`Path::of_trajectory`], [`TimedPath::of_trajectory`]).
+//! - Dynamic time warping in any dimension: [`dtw_distance`] (DTWD, two rolling rows) and
+//!   [`dtw_path`] (the alignment, [`DtwAlignment`], 2 bits per cell).
+//! - Per-reproduction metrics: the area after DTW ([`dtw_area`]), the swept error area of
+//!   Khansari-Zadeh & Billard ([`swept_error_area`], samples paired by time),
+//!   [`final_distance`], [`duration`]; per motion the velocity error V_e
+//!   ([`velocity_error`], [`VelocityErrorAccumulator`]).
 //! - Statistics: [`quantile`] (type 7) and [`Summary`] (median, 10% / 90% quantiles).
-//! - The LASA benchmark harness: [`BenchConfig`] runs the [`Method`] rows over
-//!   (motion x seed) jobs in parallel into a [`BenchReport`] (protocol: `docs/benchmark.md`),
-//!   with the global-convergence check [`check_convergence`] over [`grid_starts`].
 //!
-//! Trajectories are row-major `&[f64]` of `n * dim` values, validated once by
-//! [`Trajectory::new`]. Every bad input gives an [`EvalError`]. Exact definitions and
-//! units: `docs/metrics.md`.
+//! Every bad input gives an [`EvalError`]. Exact definitions and units: `docs/metrics.md`.
 //!
 //! ```
-//! use cgmr_eval::{Summary, Trajectory, dtw_area, dtw_distance};
+//! use cgmr_eval::{Path, Summary, dtw_area, dtw_distance, dtw_path};
 //!
 //! // Two horizontal segments of length 2, one unit apart; the second is sampled slower.
-//! let lower = Trajectory::new(&[0.0, 0.0, 1.0, 0.0, 2.0, 0.0], 2)?;
-//! let upper = Trajectory::new(&[0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 2.0, 1.0], 2)?;
+//! let lower = Path::new(2, &[0.0, 0.0, 1.0, 0.0, 2.0, 0.0])?;
+//! let upper = Path::new(2, &[0.0, 1.0, 0.0, 1.0, 1.0, 1.0, 2.0, 1.0])?;
 //! assert_eq!(dtw_distance(lower, upper)?, 4.0); // four matched pairs, each 1 apart
+//! assert_eq!(dtw_path(lower, upper)?.distance_per_pair(), 1.0);
 //! assert!((dtw_area(lower, upper)? - 2.0).abs() < 1e-12); // length x gap
 //!
 //! let summary = Summary::from_values(&[3.0, 1.0, 2.0])?;
@@ -32,31 +33,17 @@
 //! ```
 #![warn(missing_docs)]
 
-mod bench_error;
-mod convergence;
 mod dtw;
 mod error;
-mod harness;
-mod methods;
+mod geometry;
 mod metrics;
-mod report;
+mod path;
 mod stats;
+mod velocity;
 
-pub use bench_error::{BenchError, RowError};
-pub use convergence::{
-    ConvergenceCheck, GRID_BOX_SCALE, StopPoint, check_convergence, data_diagonal, grid_starts,
-};
-pub use harness::{BenchConfig, BenchConfigBuilder, BenchOutput, MotionFigure};
-pub use methods::{FitSettings, Method, SharedFit, TrainedMethod};
-pub use report::{
-    BenchReport, ConvergenceRecord, FailureRecord, Records, ReproductionRecord, RowSummary,
-    RunRecord, SettingsRecord, TimingRecord,
-};
-
-pub use dtw::{DtwAlignment, dtw_distance, dtw_path};
+pub use dtw::{DtwAlignment, MAX_ALIGNMENT_CELLS, dtw_distance, dtw_path};
 pub use error::{EvalError, Input, Metric};
-pub use metrics::{
-    Trajectory, VelocityErrorAccumulator, dtw_area, duration, final_distance, swept_error_area,
-    velocity_error,
-};
+pub use metrics::{dtw_area, duration, final_distance, swept_error_area};
+pub use path::{Path, TimedPath};
 pub use stats::{Summary, quantile};
+pub use velocity::{VelocityErrorAccumulator, velocity_error};

@@ -1,7 +1,7 @@
 //! Known-answer tests and properties of the metrics and statistics across modules.
 
 use cgmr_eval::{
-    EvalError, Input, Summary, Trajectory, VelocityErrorAccumulator, dtw_area, dtw_distance,
+    EvalError, Input, Path, Summary, TimedPath, VelocityErrorAccumulator, dtw_area, dtw_distance,
     dtw_path, duration, final_distance, quantile, swept_error_area, velocity_error,
 };
 use proptest::prelude::*;
@@ -14,8 +14,33 @@ fn assert_close(actual: f64, expected: f64, rel: f64) {
     );
 }
 
-fn traj(data: &[f64], dim: usize) -> Trajectory<'_> {
-    Trajectory::new(data, dim).unwrap()
+fn traj(data: &[f64], dim: usize) -> Path<'_> {
+    Path::new(dim, data).unwrap()
+}
+
+/// Sample times `0, T / (n - 1), ..., T` for `n` points (`[0]` for one point).
+fn uniform_times(points: usize, duration: f64) -> Vec<f64> {
+    (0..points)
+        .map(|k| {
+            if points == 1 {
+                0.0
+            } else {
+                duration * k as f64 / (points - 1) as f64
+            }
+        })
+        .collect()
+}
+
+/// SEA with both curves sampled uniformly over the same duration (1 s).
+fn sea_same_duration(a: Path<'_>, b: Path<'_>) -> Result<f64, EvalError> {
+    let (ta, tb) = (
+        uniform_times(a.num_points(), 1.0),
+        uniform_times(b.num_points(), 1.0),
+    );
+    swept_error_area(
+        TimedPath::new(a, &ta).unwrap(),
+        TimedPath::new(b, &tb).unwrap(),
+    )
 }
 
 /// `points` equally spaced points from `start` to `end` (both included).
@@ -84,7 +109,7 @@ fn identical_curves_have_zero_metrics() {
     let a = traj(&data, 2);
     assert_eq!(dtw_distance(a, a).unwrap(), 0.0);
     assert_eq!(dtw_area(a, a).unwrap(), 0.0);
-    assert_eq!(swept_error_area(a, a).unwrap(), 0.0);
+    assert_eq!(sea_same_duration(a, a).unwrap(), 0.0);
     let a3 = traj(&data[..9], 3);
     assert_eq!(dtw_distance(a3, a3).unwrap(), 0.0);
     assert_eq!(dtw_area(a3, a3).unwrap(), 0.0);
@@ -119,7 +144,7 @@ fn single_points() {
     assert_eq!(alignment.path(), &[(0, 0)]);
     assert_eq!(alignment.distance(), 5.0);
     assert_eq!(dtw_area(a, b).unwrap(), 0.0);
-    assert_eq!(swept_error_area(a, b).unwrap(), 0.0);
+    assert_eq!(sea_same_duration(a, b).unwrap(), 0.0);
 }
 
 #[test]
@@ -142,7 +167,7 @@ fn parallel_segments_with_equal_sampling() {
     let upper = segment(&[0.0, gap], &[length, gap], points);
     let (a, b) = (traj(&lower, 2), traj(&upper, 2));
     assert_close(dtw_area(a, b).unwrap(), length * gap, 1e-12);
-    assert_close(swept_error_area(a, b).unwrap(), length * gap, 1e-12);
+    assert_close(sea_same_duration(a, b).unwrap(), length * gap, 1e-12);
     // The diagonal path: every pair is `gap` apart.
     assert_close(dtw_distance(a, b).unwrap(), points as f64 * gap, 1e-12);
 }
@@ -157,8 +182,8 @@ fn parallel_segments_with_different_sampling() {
     let (a, b) = (traj(&lower, 2), traj(&upper, 2));
     assert_close(dtw_area(a, b).unwrap(), length * gap, 1e-12);
     assert_close(dtw_area(b, a).unwrap(), length * gap, 1e-12);
-    assert_close(swept_error_area(a, b).unwrap(), length * gap, 1e-12);
-    assert_close(swept_error_area(b, a).unwrap(), length * gap, 1e-12);
+    assert_close(sea_same_duration(a, b).unwrap(), length * gap, 1e-12);
+    assert_close(sea_same_duration(b, a).unwrap(), length * gap, 1e-12);
 }
 
 #[test]
@@ -175,7 +200,7 @@ fn parallel_segments_in_higher_dimensions() {
     );
     let (a, b) = (traj(&lower, 3), traj(&upper, 3));
     assert_close(dtw_area(a, b).unwrap(), length * gap, 1e-12);
-    assert_close(swept_error_area(a, b).unwrap(), length * gap, 1e-12);
+    assert_close(sea_same_duration(a, b).unwrap(), length * gap, 1e-12);
     assert_close(dtw_distance(a, b).unwrap(), 25.0 * gap, 1e-12);
 
     // Five dimensions: along axis 0, offset along axis 4, different sampling.
@@ -189,7 +214,7 @@ fn parallel_segments_in_higher_dimensions() {
     let upper = segment(&shifted_start, &shifted_end, 19);
     let (a, b) = (traj(&lower, 5), traj(&upper, 5));
     assert_close(dtw_area(a, b).unwrap(), length * gap, 1e-12);
-    assert_close(swept_error_area(a, b).unwrap(), length * gap, 1e-12);
+    assert_close(sea_same_duration(a, b).unwrap(), length * gap, 1e-12);
 }
 
 #[test]
@@ -215,19 +240,19 @@ fn area_after_dtw_equals_enclosed_area_of_non_crossing_planar_curves() {
 
 #[test]
 fn velocity_error_known_answers() {
-    assert_eq!(velocity_error(&[3.0, 4.0], &[0.0, 0.0], 2).unwrap(), 5.0);
+    assert_eq!(velocity_error(2, &[3.0, 4.0], &[0.0, 0.0]).unwrap(), 5.0);
     // Squared errors 1 and 1: sqrt(mean) = 1.
     assert_eq!(
-        velocity_error(&[1.0, 0.0, 0.0, 1.0], &[0.0, 0.0, 0.0, 0.0], 2).unwrap(),
+        velocity_error(2, &[1.0, 0.0, 0.0, 1.0], &[0.0, 0.0, 0.0, 0.0]).unwrap(),
         1.0
     );
     // Errors 1, 2, 2 in 1-D: sqrt(9 / 3).
     assert_close(
-        velocity_error(&[1.0, 2.0, 3.0], &[0.0, 0.0, 1.0], 1).unwrap(),
+        velocity_error(1, &[1.0, 2.0, 3.0], &[0.0, 0.0, 1.0]).unwrap(),
         3f64.sqrt(),
         1e-15,
     );
-    assert_eq!(velocity_error(&[1.0, 2.0], &[1.0, 2.0], 2).unwrap(), 0.0);
+    assert_eq!(velocity_error(2, &[1.0, 2.0], &[1.0, 2.0]).unwrap(), 0.0);
 }
 
 #[test]
@@ -245,7 +270,7 @@ fn velocity_error_over_several_demonstrations_pools_the_samples() {
 #[test]
 fn velocity_error_rejects_bad_input() {
     assert_eq!(
-        velocity_error(&[1.0, 2.0], &[1.0], 2),
+        velocity_error(2, &[1.0, 2.0], &[1.0]),
         Err(EvalError::LengthNotMultipleOfDimension {
             what: Input::PredictedVelocities,
             len: 1,
@@ -253,11 +278,11 @@ fn velocity_error_rejects_bad_input() {
         })
     );
     assert_eq!(
-        velocity_error(&[1.0], &[1.0], 0),
+        velocity_error(0, &[1.0], &[1.0]),
         Err(EvalError::ZeroDimension)
     );
     assert!(matches!(
-        velocity_error(&[f64::NAN], &[1.0], 1),
+        velocity_error(1, &[f64::NAN], &[1.0]),
         Err(EvalError::NonFiniteCoordinate {
             what: Input::DemoVelocities,
             ..
@@ -316,13 +341,13 @@ fn mismatched_dimensions_are_errors_everywhere() {
     let a = traj(&[0.0, 0.0, 1.0, 1.0], 2);
     let b = traj(&[0.0, 0.0, 1.0], 3);
     let expected = Err(EvalError::DimensionMismatch {
-        what: Input::Trajectory,
+        what: Input::Path,
         expected: 2,
         found: 3,
     });
     assert_eq!(dtw_distance(a, b), expected);
     assert_eq!(dtw_area(a, b), expected);
-    assert_eq!(swept_error_area(a, b), expected);
+    assert_eq!(sea_same_duration(a, b), expected);
 }
 
 #[test]
@@ -333,7 +358,7 @@ fn huge_areas_overflow_with_an_error() {
     assert_close(dtw_distance(a, b).unwrap(), 3e200, 1e-12);
     assert!(matches!(dtw_area(a, b), Err(EvalError::Overflow { .. })));
     assert!(matches!(
-        swept_error_area(a, b),
+        sea_same_duration(a, b),
         Err(EvalError::Overflow { .. })
     ));
 }
@@ -440,11 +465,11 @@ proptest! {
     fn areas_are_finite_non_negative_and_zero_on_identical_curves((dim, a_data, b_data) in trajectory_pair()) {
         let (a, b) = (traj(&a_data, dim), traj(&b_data, dim));
         for area in [dtw_area(a, b).unwrap(), dtw_area(b, a).unwrap(),
-                     swept_error_area(a, b).unwrap(), swept_error_area(b, a).unwrap()] {
+                     sea_same_duration(a, b).unwrap(), sea_same_duration(b, a).unwrap()] {
             prop_assert!(area.is_finite() && area >= 0.0, "area {}", area);
         }
         prop_assert_eq!(dtw_area(a, a).unwrap(), 0.0);
-        prop_assert_eq!(swept_error_area(a, a).unwrap(), 0.0);
+        prop_assert_eq!(sea_same_duration(a, a).unwrap(), 0.0);
         prop_assert_eq!(dtw_distance(a, a).unwrap(), 0.0);
         if dim == 1 {
             prop_assert_eq!(dtw_area(a, b).unwrap(), 0.0);
@@ -476,7 +501,7 @@ proptest! {
         split in 0usize..=20,
     ) {
         let samples = demo.len() / dim;
-        let whole = velocity_error(&demo, &predicted, dim).unwrap();
+        let whole = velocity_error(dim, &demo, &predicted).unwrap();
         prop_assert!(whole.is_finite() && whole >= 0.0);
         // sqrt(sum of squares / NT) with the root of the sum taken by repeated hypot.
         let naive = point_distance(&demo, &predicted) / (samples as f64).sqrt();

@@ -5,7 +5,7 @@ use cgmr_core::{CoreError, SystemError};
 use cgmr_data::DataError;
 use cgmr_sim::SimError;
 
-use crate::EvalError;
+use cgmr_eval::EvalError;
 
 /// Everything that can stop a benchmark run, each naming what is wrong.
 ///

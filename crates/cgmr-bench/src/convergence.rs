@@ -13,23 +13,13 @@ pub const GRID_BOX_SCALE: f64 = 3.0;
 /// Points are row-major, the last coordinate varying fastest. Empty for `per_side == 0` or
 /// no demonstrations.
 pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
-    let Some(first) = demos.first() else {
-        return Vec::new();
-    };
     if per_side == 0 {
         return Vec::new();
     }
-    let m = first.dim();
-    let mut lower = vec![f64::INFINITY; m];
-    let mut upper = vec![f64::NEG_INFINITY; m];
-    for demo in demos.iter().filter(|d| d.dim() == m) {
-        for i in 0..demo.len() {
-            for (d, x) in demo.position(i).iter().enumerate() {
-                lower[d] = lower[d].min(*x);
-                upper[d] = upper[d].max(*x);
-            }
-        }
-    }
+    let Some((lower, upper)) = bounding_box(demos) else {
+        return Vec::new();
+    };
+    let m = lower.len();
     let widest = lower
         .iter()
         .zip(&upper)
@@ -71,26 +61,32 @@ pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
 /// grid's arrival tolerance is a fraction of it: a fraction of each start's own distance
 /// would ask a start on the target itself to get within a fraction of zero.
 pub fn data_diagonal(demos: &[Demonstration]) -> f64 {
-    let Some(first) = demos.first() else {
+    let Some((lower, upper)) = bounding_box(demos) else {
         return 0.0;
     };
-    let m = first.dim();
-    let mut lower = vec![f64::INFINITY; m];
-    let mut upper = vec![f64::NEG_INFINITY; m];
-    for demo in demos.iter().filter(|d| d.dim() == m) {
-        for i in 0..demo.len() {
-            for (d, x) in demo.position(i).iter().enumerate() {
-                lower[d] = lower[d].min(*x);
-                upper[d] = upper[d].max(*x);
-            }
-        }
-    }
     lower
         .iter()
         .zip(&upper)
         .map(|(l, u)| (u - l) * (u - l))
         .sum::<f64>()
         .sqrt()
+}
+
+/// The per-coordinate minimum and maximum of every position of the demonstrations with the
+/// first one's dimension; `None` without demonstrations.
+fn bounding_box(demos: &[Demonstration]) -> Option<(Vec<f64>, Vec<f64>)> {
+    let m = demos.first()?.dim();
+    let mut lower = vec![f64::INFINITY; m];
+    let mut upper = vec![f64::NEG_INFINITY; m];
+    for demo in demos.iter().filter(|d| d.dim() == m) {
+        for p in demo.positions().chunks_exact(m) {
+            for ((lo, hi), x) in lower.iter_mut().zip(upper.iter_mut()).zip(p) {
+                *lo = lo.min(*x);
+                *hi = hi.max(*x);
+            }
+        }
+    }
+    Some((lower, upper))
 }
 
 /// Where a rollout from the grid that did not converge stopped.
@@ -215,6 +211,8 @@ mod tests {
     }
 
     proptest::proptest! {
+        #![proptest_config(cgmr_testkit::config(256))]
+
         /// Any data (zeros, ties, huge and tiny magnitudes): `n^2` finite starts whose
         /// first and last points are the scaled box's corners, centred on the data's box.
         #[test]

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use cgmr_eval::{BenchConfig, BenchReport, Method};
+use cgmr_bench::{BenchConfig, BenchReport, Method};
 
 /// The LASA directory: `CGMR_LASA_DIR`, else the shared copy beside the workspace. `None`
 /// (with a message) when absent, except under CI where absence fails the test.
@@ -57,10 +57,18 @@ fn tiny_bench_is_complete_and_the_c_gmr_rows_converge() {
                 assert_eq!(hits.len(), 1, "{method} {motion} demo {demo}");
                 let r = hits[0];
                 assert!(
-                    all_finite(&[r.area, r.sea, r.dtwd, r.final_distance, r.duration]),
+                    all_finite(&[
+                        r.area,
+                        r.sea,
+                        r.dtwd,
+                        r.dtwd_per_pair,
+                        r.final_distance,
+                        r.duration
+                    ]),
                     "{r:?}"
                 );
                 assert!(r.area >= 0.0 && r.sea >= 0.0 && r.dtwd >= 0.0);
+                assert!(r.dtwd_per_pair > 0.0 && r.dtwd_per_pair <= r.dtwd);
                 if method.guarantees_convergence() {
                     assert!(r.converged, "{r:?}");
                 }
@@ -93,6 +101,7 @@ fn tiny_bench_is_complete_and_the_c_gmr_rows_converge() {
             row.area,
             row.sea,
             row.dtwd,
+            row.dtwd_per_pair,
             row.velocity_error,
             row.training_time_s,
             row.final_distance,
@@ -166,7 +175,7 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(two.report.timing.threads, 2);
     // Compared as JSON text, so a difference shows as a short first mismatch.
     let text =
-        |o: &cgmr_eval::BenchOutput| serde_json::to_string(&o.report.without_timings()).unwrap();
+        |o: &cgmr_bench::BenchOutput| serde_json::to_string(&o.report.without_timings()).unwrap();
     let (a, b) = (text(&one), text(&two));
     let first_difference = a.bytes().zip(b.bytes()).position(|(x, y)| x != y);
     assert!(a == b, "reports differ from byte {first_difference:?}");

@@ -1,13 +1,21 @@
-//! Multi-dimensional dynamic time warping with Euclidean point cost.
+//! Multi-dimensional dynamic time warping with Euclidean point cost: the distance alone in
+//! two rolling rows ([`dtw_distance`]) and with an optimal path ([`dtw_path`], 2 bits per
+//! cell).
+
+mod path;
+
+#[cfg(test)]
+mod oracle;
 
 use std::mem;
 
 use crate::error::{EvalError, Metric};
-use crate::metrics::{
-    Trajectory, euclidean_distance, finite_or_overflow, quadrilateral_area, require_same_dim,
-};
+use crate::geometry::{euclidean_distance, quadrilateral_area};
+use crate::path::{Path, finite_or_overflow, require_same_dim};
 
-/// The DTW distance (DTWD) between two trajectories of the same dimension.
+pub use path::{MAX_ALIGNMENT_CELLS, dtw_path};
+
+/// The DTW distance (DTWD) between two paths of the same dimension.
 ///
 /// For `a` (n points) and `b` (m points) it is the minimum, over warping paths, of the sum
 /// of the Euclidean costs `||a_i - b_j||` over the path's pairs. A warping path runs from
@@ -15,17 +23,16 @@ use crate::metrics::{
 /// cost of the best path ending at `(i, j)`,
 /// `D(i, j) = ||a_i - b_j|| + min(D(i-1, j-1), D(i-1, j), D(i, j-1))` (missing neighbours
 /// left out), and DTWD = `D(n-1, m-1)`: the plain sum, as in the LASA benchmark literature,
-/// not divided by the path length (divide by [`DtwAlignment::path`]'s length for a mean
-/// cost per matched pair).
+/// not divided by the path length ([`DtwAlignment::distance_per_pair`] is that mean).
 ///
-/// O(n m) time and O(min(n, m)) memory (rolling rows over the shorter trajectory).
+/// O(n m) time and O(min(n, m)) memory (rolling rows over the shorter path).
 /// Units: length (mm on LASA). Symmetric in its arguments; 0 for a curve and any re-timing
 /// of it that repeats samples.
 ///
 /// ```
-/// use cgmr_eval::{Trajectory, dtw_distance};
-/// let a = Trajectory::new(&[0.0, 0.0, 1.0, 0.0], 2)?;
-/// let b = Trajectory::new(&[0.0, 0.0, 0.0, 0.0, 1.0, 0.0], 2)?;
+/// use cgmr_eval::{Path, dtw_distance};
+/// let a = Path::new(2, &[0.0, 0.0, 1.0, 0.0])?;
+/// let b = Path::new(2, &[0.0, 0.0, 0.0, 0.0, 1.0, 0.0])?;
 /// assert_eq!(dtw_distance(a, b)?, 0.0);
 /// # Ok::<(), cgmr_eval::EvalError>(())
 /// ```
@@ -33,7 +40,7 @@ use crate::metrics::{
 /// # Errors
 /// [`EvalError::DimensionMismatch`] if the dimensions differ, [`EvalError::Overflow`] if
 /// the distance exceeds `f64::MAX`.
-pub fn dtw_distance(a: Trajectory<'_>, b: Trajectory<'_>) -> Result<f64, EvalError> {
+pub fn dtw_distance(a: Path<'_>, b: Path<'_>) -> Result<f64, EvalError> {
     require_same_dim(a, b)?;
     // Costs are symmetric, so the shorter curve can index the rolling rows.
     let (outer, inner) = if a.num_points() >= b.num_points() {
@@ -49,11 +56,7 @@ pub fn dtw_distance(a: Trajectory<'_>, b: Trajectory<'_>) -> Result<f64, EvalErr
     for (i, p) in outer.points().enumerate() {
         fill_costs(p, inner, &mut costs);
         if i == 0 {
-            let mut running = 0.0;
-            for (slot, cost) in current.iter_mut().zip(&costs) {
-                running += cost;
-                *slot = running;
-            }
+            first_row(&costs, &mut current);
         } else {
             // `left` carries D(i, j-1) in a register along the row: the serial dependency.
             let mut left = previous[0] + costs[0];
@@ -69,8 +72,17 @@ pub fn dtw_distance(a: Trajectory<'_>, b: Trajectory<'_>) -> Result<f64, EvalErr
     finite_or_overflow(previous[width - 1], Metric::DtwDistance)
 }
 
+/// `D(0, j)`: the running sum of the first row's costs.
+fn first_row(costs: &[f64], row: &mut [f64]) {
+    let mut running = 0.0;
+    for (slot, cost) in row.iter_mut().zip(costs) {
+        running += cost;
+        *slot = running;
+    }
+}
+
 /// `costs[j] = ||p - inner_j||`, with the common dimensions unrolled.
-fn fill_costs(p: &[f64], inner: Trajectory<'_>, costs: &mut [f64]) {
+fn fill_costs(p: &[f64], inner: Path<'_>, costs: &mut [f64]) {
     match p.len() {
         1 => fill_costs_fixed::<1>(p, inner, costs),
         2 => fill_costs_fixed::<2>(p, inner, costs),
@@ -83,7 +95,7 @@ fn fill_costs(p: &[f64], inner: Trajectory<'_>, costs: &mut [f64]) {
     }
 }
 
-fn fill_costs_fixed<const DIM: usize>(p: &[f64], inner: Trajectory<'_>, costs: &mut [f64]) {
+fn fill_costs_fixed<const DIM: usize>(p: &[f64], inner: Path<'_>, costs: &mut [f64]) {
     let mut fixed = [0.0; DIM];
     fixed.copy_from_slice(p);
     for (cost, q) in costs.iter_mut().zip(inner.as_slice().chunks_exact(DIM)) {
@@ -98,19 +110,6 @@ fn smaller(x: f64, y: f64) -> f64 {
     if y < x { y } else { x }
 }
 
-/// Where the best path into a cell came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Step {
-    /// The cell `(0, 0)`.
-    Start,
-    /// From `(i-1, j-1)`.
-    Diagonal,
-    /// From `(i-1, j)`: `a` advanced, `b` repeated.
-    AdvanceFirst,
-    /// From `(i, j-1)`: `b` advanced, `a` repeated.
-    AdvanceSecond,
-}
-
 /// An optimal DTW alignment: its distance (DTWD) and warping path, returned by [`dtw_path`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct DtwAlignment {
@@ -122,9 +121,18 @@ pub struct DtwAlignment {
 
 impl DtwAlignment {
     /// The DTW distance: the sum of `||a_i - b_j||` over the path. Equal to
-    /// [`dtw_distance`] of the same trajectories.
+    /// [`dtw_distance`] of the same paths.
     pub fn distance(&self) -> f64 {
         self.distance
+    }
+
+    /// The DTW distance divided by the number of matched pairs (the path's length): the
+    /// mean distance between matched points, in length units. Unlike the plain sum it does
+    /// not grow with the sampling density of the curves (a rollout at 2 ms against a
+    /// demonstration at 7 ms has about 3.5 times more pairs than at equal rates).
+    pub fn distance_per_pair(&self) -> f64 {
+        // The path has at least one pair, and a mean of finite values is finite.
+        self.distance / self.path.len() as f64
     }
 
     /// The warping path: index pairs `(i, j)` from `(0, 0)` to `(n-1, m-1)`, each step
@@ -138,16 +146,16 @@ impl DtwAlignment {
         self.path
     }
 
-    /// The area after DTW between the trajectories this alignment was computed for,
-    /// defined in [`dtw_area`](crate::dtw_area): the sum over consecutive matches
-    /// `(i, j) -> (i', j')` of the triangle areas of `(a_i, a_i', b_j')` and
-    /// `(a_i, b_j', b_j)`. Units: length squared (mm^2 on LASA).
+    /// The area after DTW between the paths this alignment was computed for, defined in
+    /// [`dtw_area`](crate::dtw_area): the sum over consecutive matches `(i, j) -> (i', j')`
+    /// of the triangle areas of `(a_i, a_i', b_j')` and `(a_i, b_j', b_j)`. Units: length
+    /// squared (mm^2 on LASA).
     ///
     /// # Errors
     /// [`EvalError::AlignmentMismatch`] if `a` and `b` do not have the point counts and
-    /// dimension of the aligned trajectories, [`EvalError::Overflow`] if the area exceeds
+    /// dimension of the aligned paths, [`EvalError::Overflow`] if the area exceeds
     /// `f64::MAX`.
-    pub fn area_between(&self, a: Trajectory<'_>, b: Trajectory<'_>) -> Result<f64, EvalError> {
+    pub fn area_between(&self, a: Path<'_>, b: Path<'_>) -> Result<f64, EvalError> {
         let found_points = (a.num_points(), b.num_points());
         if found_points != self.points || a.dim() != self.dim || b.dim() != self.dim {
             return Err(EvalError::AlignmentMismatch {
@@ -173,89 +181,6 @@ impl DtwAlignment {
     }
 }
 
-/// An optimal DTW alignment between `a` and `b`: the distance of [`dtw_distance`] and a
-/// warping path achieving it. O(n m) time; O(n m) bytes for the step matrix (one byte per
-/// cell) plus O(m) for the cost rows.
-///
-/// Among equally good predecessors the path prefers the diagonal step, then advancing `a`
-/// only, then advancing `b` only, so it is deterministic.
-///
-/// # Errors
-/// [`EvalError::DimensionMismatch`] if the dimensions differ,
-/// [`EvalError::AlignmentTooLarge`] if the `n x m` step matrix cannot be allocated,
-/// [`EvalError::Overflow`] if the distance exceeds `f64::MAX`.
-pub fn dtw_path(a: Trajectory<'_>, b: Trajectory<'_>) -> Result<DtwAlignment, EvalError> {
-    require_same_dim(a, b)?;
-    let (n, m) = (a.num_points(), b.num_points());
-    let too_large = EvalError::AlignmentTooLarge {
-        first: n,
-        second: m,
-    };
-    let cells = n.checked_mul(m).ok_or_else(|| too_large.clone())?;
-    let mut steps: Vec<Step> = Vec::new();
-    steps.try_reserve_exact(cells).map_err(|_| too_large)?;
-    steps.resize(cells, Step::Start);
-
-    let mut previous = vec![0.0; m];
-    let mut current = vec![0.0; m];
-    let mut costs = vec![0.0; m];
-    // Same operations as dtw_distance, so the two distances agree exactly.
-    for ((i, p), row_steps) in a.points().enumerate().zip(steps.chunks_exact_mut(m)) {
-        fill_costs(p, b, &mut costs);
-        if i == 0 {
-            let mut running = 0.0;
-            for ((slot, cost), step) in current.iter_mut().zip(&costs).zip(row_steps.iter_mut()) {
-                running += cost;
-                *slot = running;
-                *step = Step::AdvanceSecond;
-            }
-            row_steps[0] = Step::Start;
-        } else {
-            let mut left = previous[0] + costs[0];
-            current[0] = left;
-            row_steps[0] = Step::AdvanceFirst;
-            let rest = current[1..]
-                .iter_mut()
-                .zip(&costs[1..])
-                .zip(&mut row_steps[1..]);
-            for (((slot, cost), step), up) in rest.zip(previous.windows(2)) {
-                // Branch-free selection: ties prefer the diagonal, then advancing `a`.
-                let advance_first = up[1] < up[0];
-                let best_above = if advance_first { up[1] } else { up[0] };
-                let advance_second = left < best_above;
-                left = if advance_second { left } else { best_above } + cost;
-                *slot = left;
-                *step = match (advance_second, advance_first) {
-                    (true, _) => Step::AdvanceSecond,
-                    (false, true) => Step::AdvanceFirst,
-                    (false, false) => Step::Diagonal,
-                };
-            }
-        }
-        mem::swap(&mut previous, &mut current);
-    }
-    let distance = finite_or_overflow(previous[m - 1], Metric::DtwDistance)?;
-
-    let mut path = Vec::with_capacity(n + m - 1);
-    let (mut i, mut j) = (n - 1, m - 1);
-    loop {
-        path.push((i, j));
-        match steps[i * m + j] {
-            Step::Start => break,
-            Step::Diagonal => (i, j) = (i - 1, j - 1),
-            Step::AdvanceFirst => i -= 1,
-            Step::AdvanceSecond => j -= 1,
-        }
-    }
-    path.reverse();
-    Ok(DtwAlignment {
-        distance,
-        path,
-        points: (n, m),
-        dim: a.dim(),
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -264,22 +189,23 @@ mod tests {
     #[test]
     fn hand_computed_one_dimensional_case() {
         // Costs |a_i - b_j|: [[0, 2], [1, 1], [2, 0]]; D = [[0, 2], [1, 1], [3, 1]].
-        let a = Trajectory::new(&[0.0, 1.0, 2.0], 1).unwrap();
-        let b = Trajectory::new(&[0.0, 2.0], 1).unwrap();
+        let a = Path::new(1, &[0.0, 1.0, 2.0]).unwrap();
+        let b = Path::new(1, &[0.0, 2.0]).unwrap();
         assert_eq!(dtw_distance(a, b).unwrap(), 1.0);
         let alignment = dtw_path(a, b).unwrap();
         assert_eq!(alignment.distance(), 1.0);
         // Tie at (2, 1) between (1, 0) (diagonal) and (1, 1): the diagonal wins.
         assert_eq!(alignment.path(), &[(0, 0), (1, 0), (2, 1)]);
+        assert_eq!(alignment.distance_per_pair(), 1.0 / 3.0);
         assert_eq!(alignment.clone().into_path().len(), 3);
     }
 
     #[test]
     fn dimension_mismatch_is_an_error() {
-        let a = Trajectory::new(&[0.0, 1.0], 2).unwrap();
-        let b = Trajectory::new(&[0.0, 1.0, 2.0], 3).unwrap();
+        let a = Path::new(2, &[0.0, 1.0]).unwrap();
+        let b = Path::new(3, &[0.0, 1.0, 2.0]).unwrap();
         let expected = EvalError::DimensionMismatch {
-            what: Input::Trajectory,
+            what: Input::Path,
             expected: 2,
             found: 3,
         };
@@ -288,10 +214,10 @@ mod tests {
     }
 
     #[test]
-    fn area_between_checks_the_trajectories() {
-        let a = Trajectory::new(&[0.0, 0.0, 1.0, 0.0], 2).unwrap();
-        let b = Trajectory::new(&[0.0, 1.0, 1.0, 1.0], 2).unwrap();
-        let c = Trajectory::new(&[0.0, 1.0, 1.0, 1.0, 2.0, 1.0], 2).unwrap();
+    fn area_between_checks_the_paths() {
+        let a = Path::new(2, &[0.0, 0.0, 1.0, 0.0]).unwrap();
+        let b = Path::new(2, &[0.0, 1.0, 1.0, 1.0]).unwrap();
+        let c = Path::new(2, &[0.0, 1.0, 1.0, 1.0, 2.0, 1.0]).unwrap();
         let alignment = dtw_path(a, b).unwrap();
         assert_eq!(alignment.area_between(a, b).unwrap(), 1.0);
         assert_eq!(
@@ -303,7 +229,7 @@ mod tests {
                 found_dim: 2,
             })
         );
-        let flat = Trajectory::new(&[0.0, 0.0, 1.0, 0.0], 1).unwrap();
+        let flat = Path::new(1, &[0.0, 0.0, 1.0, 0.0]).unwrap();
         assert!(matches!(
             alignment.area_between(flat, b),
             Err(EvalError::AlignmentMismatch { found_dim: 1, .. })
@@ -312,8 +238,8 @@ mod tests {
 
     #[test]
     fn overflow_is_reported() {
-        let a = Trajectory::new(&[f64::MAX, f64::MAX], 1).unwrap();
-        let b = Trajectory::new(&[-f64::MAX, -f64::MAX], 1).unwrap();
+        let a = Path::new(1, &[f64::MAX, f64::MAX]).unwrap();
+        let b = Path::new(1, &[-f64::MAX, -f64::MAX]).unwrap();
         let expected = EvalError::Overflow {
             metric: Metric::DtwDistance,
         };

@@ -1,0 +1,412 @@
+//! A benchmark run: the parallel (motion x seed) jobs, each training every row from one
+//! shared fit, reproducing every demonstration, measuring and checking convergence.
+
+use std::time::{Duration, Instant};
+
+use cgmr_core::{RolloutConfig, SystemError, Tolerance};
+use cgmr_data::Demonstration;
+use cgmr_data::lasa::LasaMotion;
+use cgmr_eval::{
+    EvalError, Path, TimedPath, VelocityErrorAccumulator, dtw_path, final_distance,
+    swept_error_area,
+};
+use cgmr_sim::SimError;
+use rayon::prelude::*;
+
+use super::{BenchConfig, BenchOutput, MotionFigure};
+use crate::convergence::{check_convergence, data_diagonal, grid_starts};
+use crate::methods::{Method, SharedFit, TrainedMethod};
+use crate::report::{
+    BenchReport, ConvergenceRecord, FailureRecord, Records, ReproductionRecord, RunRecord,
+    TimingRecord,
+};
+use crate::{BenchError, RowError};
+
+impl BenchConfig {
+    /// Runs every (motion, seed) job in parallel on the current rayon pool and aggregates.
+    ///
+    /// `data` must hold every configured motion (any order; extra ones are ignored).
+    /// `on_job_done` is called once per finished job, from the worker threads. Each job is
+    /// seeded and independent and results are ordered by (motion, seed) before
+    /// aggregation, so the report is the same whatever the thread count, timings aside.
+    ///
+    /// # Errors
+    /// [`BenchError::MotionNotLoaded`] / [`BenchError::TooFewDemonstrations`] before any
+    /// work; [`BenchError::Method`] / [`BenchError::Metric`] naming the motion, seed and
+    /// row that failed.
+    pub fn run(
+        &self,
+        data: &[LasaMotion],
+        on_job_done: &(dyn Fn() + Sync),
+    ) -> Result<BenchOutput, BenchError> {
+        let started = Instant::now();
+        let motions: Vec<(&str, &[Demonstration])> = self
+            .motions
+            .iter()
+            .map(|name| {
+                let motion = data
+                    .iter()
+                    .find(|m| &m.name == name)
+                    .ok_or_else(|| BenchError::MotionNotLoaded { name: name.clone() })?;
+                self.check_motion(motion)?;
+                Ok((name.as_str(), &motion.demos[..self.demos]))
+            })
+            .collect::<Result<_, BenchError>>()?;
+        let rollout = RolloutConfig::builder()
+            .dt(self.dt)
+            .tolerance(Tolerance::RelativeToStart(self.tolerance_fraction))
+            .build()
+            .map_err(|source| BenchError::Method {
+                motion: String::new(),
+                seed: self.first_seed,
+                method: "rollout settings",
+                source: Box::new(RowError::Core(source)),
+            })?;
+        let jobs: Vec<(usize, u64)> = (0..motions.len())
+            .flat_map(|mi| self.seeds().map(move |seed| (mi, seed)))
+            .collect();
+        let mut outputs = jobs
+            .par_iter()
+            .map(|&(mi, seed)| {
+                let (name, demos) = motions[mi];
+                let out = self.run_job(name, demos, seed, &rollout);
+                on_job_done();
+                out.map(|o| (mi, seed, o))
+            })
+            .collect::<Result<Vec<_>, BenchError>>()?;
+        outputs.sort_by_key(|(mi, seed, _)| (*mi, *seed));
+
+        let mut records = Records::default();
+        let mut figures = Vec::new();
+        let mut timing = TimingRecord::default();
+        for (_, _, job) in outputs {
+            records.runs.extend(job.runs);
+            records.reproductions.extend(job.reproductions);
+            records.convergence.extend(job.convergence);
+            records.failures.extend(job.failures);
+            figures.extend(job.figure);
+            timing.learning_s += job.learning.as_secs_f64();
+            timing.convergence_s += job.convergence_time.as_secs_f64();
+        }
+        timing.wall_s = started.elapsed().as_secs_f64();
+        timing.threads = rayon::current_num_threads();
+        let report = BenchReport::aggregate(
+            self.settings_record(),
+            &self.methods,
+            &self.motions,
+            records,
+            timing,
+        )?;
+        Ok(BenchOutput { report, figures })
+    }
+
+    fn run_job(
+        &self,
+        motion: &str,
+        demos: &[Demonstration],
+        seed: u64,
+        rollout: &RolloutConfig,
+    ) -> Result<JobOutput, BenchError> {
+        let method_error = |method: Method| {
+            let motion = motion.to_owned();
+            move |source: SimError| BenchError::Method {
+                motion,
+                seed,
+                method: method.name(),
+                source: Box::new(RowError::Sim(source)),
+            }
+        };
+        let system_error = |method: Method| {
+            let motion = motion.to_owned();
+            move |source: SystemError| BenchError::Method {
+                motion,
+                seed,
+                method: method.name(),
+                source: Box::new(RowError::System(source)),
+            }
+        };
+        let row_error = |method: Method| {
+            let motion = motion.to_owned();
+            move |source: RowError| BenchError::Method {
+                motion,
+                seed,
+                method: method.name(),
+                source: Box::new(source),
+            }
+        };
+        let metric_error = |method: Method| {
+            let motion = motion.to_owned();
+            move |source: EvalError| BenchError::Metric {
+                motion,
+                seed,
+                method: method.name(),
+                source: Box::new(source),
+            }
+        };
+        let learning_start = Instant::now();
+        let first = self.methods.first().copied().unwrap_or(Method::CgmrPlus);
+        let fit = SharedFit::learn(demos, &self.fit, seed).map_err(method_error(first))?;
+        // A row that fails to train (a baseline's optimiser, say) is recorded and skipped;
+        // the C-GMR rows cannot fail here once the shared fit exists.
+        let mut trained: Vec<TrainedMethod> = Vec::with_capacity(self.methods.len());
+        let mut failures = Vec::new();
+        for &method in &self.methods {
+            match method.train(&fit, seed) {
+                Ok(row) => trained.push(row),
+                Err(error) if !method.guarantees_convergence() => failures.push(FailureRecord {
+                    motion: motion.to_owned(),
+                    seed,
+                    method: method.name().to_owned(),
+                    error: error.to_string(),
+                }),
+                Err(error) => return Err(row_error(method)(error)),
+            }
+        }
+        let learning = learning_start.elapsed();
+
+        let is_first_seed = seed == self.first_seed;
+        let figure_method = [Method::Cgmr, Method::CgmrPlus]
+            .into_iter()
+            .find(|m| self.methods.contains(m));
+        let starts = if is_first_seed {
+            grid_starts(demos, self.grid)
+        } else {
+            Vec::new()
+        };
+        let grid_rollout = if starts.is_empty() {
+            rollout.clone()
+        } else {
+            RolloutConfig::builder()
+                .dt(self.dt)
+                .tolerance(Tolerance::Absolute(
+                    self.tolerance_fraction * data_diagonal(demos).max(f64::MIN_POSITIVE),
+                ))
+                .build()
+                .map_err(|e| row_error(first)(e.into()))?
+        };
+        let m = demos[0].dim();
+        let mut out = JobOutput {
+            learning,
+            failures,
+            ..JobOutput::default()
+        };
+        for row in &trained {
+            let method = row.method;
+            let system = row.system.as_ref();
+            let mut velocity_error =
+                VelocityErrorAccumulator::new(m).map_err(metric_error(method))?;
+            let mut figure_reproductions = Vec::new();
+            for (index, demo) in demos.iter().enumerate() {
+                let mut predicted = vec![0.0; demo.velocities().len()];
+                system
+                    .velocities_along(demo.positions(), &mut predicted)
+                    .map_err(system_error(method))?;
+                velocity_error
+                    .add(demo.velocities(), &predicted)
+                    .map_err(metric_error(method))?;
+                let reproduction = system
+                    .reproduce(demo.start(), rollout)
+                    .map_err(system_error(method))?;
+                let record = reproduction_metrics(
+                    motion,
+                    seed,
+                    method,
+                    index,
+                    demo,
+                    &reproduction,
+                    system.target(),
+                )
+                .map_err(metric_error(method))?;
+                out.reproductions.push(record);
+                if self.keep_figures && is_first_seed && Some(method) == figure_method {
+                    figure_reproductions.push(reproduction.trajectory);
+                }
+            }
+            out.runs.push(RunRecord {
+                motion: motion.to_owned(),
+                seed,
+                method: method.name().to_owned(),
+                n_components: fit.report.n_components,
+                velocity_error: velocity_error.finish().map_err(metric_error(method))?,
+                training_time_s: row.training_time.as_secs_f64(),
+            });
+            if !starts.is_empty() {
+                let grid_start = Instant::now();
+                let check = check_convergence(system, &starts, &grid_rollout)
+                    .map_err(system_error(method))?;
+                let cost = grid_start.elapsed();
+                out.convergence_time += cost;
+                out.convergence.push(ConvergenceRecord {
+                    motion: motion.to_owned(),
+                    seed,
+                    method: method.name().to_owned(),
+                    grid_per_side: self.grid,
+                    check,
+                    cost_s: cost.as_secs_f64(),
+                });
+            }
+            if let Some(model) = row
+                .cgmr
+                .as_ref()
+                .filter(|_| !figure_reproductions.is_empty())
+            {
+                out.figure = Some(MotionFigure {
+                    name: motion.to_owned(),
+                    method,
+                    demos: demos.to_vec(),
+                    model: model.clone(),
+                    reproductions: figure_reproductions,
+                });
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// The metrics of one reproduction against its full-resolution demonstration.
+fn reproduction_metrics(
+    motion: &str,
+    seed: u64,
+    method: Method,
+    demo_index: usize,
+    demo: &Demonstration,
+    reproduction: &cgmr_core::Reproduction,
+    target: &[f64],
+) -> Result<ReproductionRecord, EvalError> {
+    let trajectory = &reproduction.trajectory;
+    // A diverged rollout ends on a non-finite sample: it is measured on its finite part.
+    let repro = TimedPath::of_trajectory(trajectory)?;
+    let demo_path = Path::new(demo.dim(), demo.positions())?;
+    let demo_timed = TimedPath::new(demo_path, demo.times())?;
+    let alignment = dtw_path(demo_path, repro.path())?;
+    Ok(ReproductionRecord {
+        motion: motion.to_owned(),
+        seed,
+        method: method.name().to_owned(),
+        demo: demo_index,
+        area: alignment.area_between(demo_path, repro.path())?,
+        sea: swept_error_area(demo_timed, repro)?,
+        dtwd: alignment.distance(),
+        dtwd_per_pair: alignment.distance_per_pair(),
+        final_distance: final_distance(repro.path(), target)?,
+        duration: repro.elapsed(repro.path().num_points() - 1),
+        converged: trajectory.converged(),
+        outcome: format!("{:?}", trajectory.outcome()),
+        stalled: reproduction.stalled,
+    })
+}
+
+#[derive(Default)]
+struct JobOutput {
+    failures: Vec<FailureRecord>,
+    runs: Vec<RunRecord>,
+    reproductions: Vec<ReproductionRecord>,
+    convergence: Vec<ConvergenceRecord>,
+    figure: Option<MotionFigure>,
+    learning: Duration,
+    convergence_time: Duration,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn synthetic_motion(name: &str, demos: usize) -> LasaMotion {
+        let demos = (0..demos)
+            .map(|i| {
+                let times: Vec<f64> = (0..120).map(|j| j as f64 * 0.025).collect();
+                let positions = times
+                    .iter()
+                    .flat_map(|t| {
+                        let s = (-1.3 * t).exp();
+                        [-30.0 * s + i as f64, 15.0 * s * (1.1 * t).sin() + 8.0 * s]
+                    })
+                    .collect();
+                Demonstration::from_positions(times, positions, 2)
+            })
+            .collect::<Result<_, _>>()
+            .unwrap();
+        LasaMotion {
+            name: name.to_owned(),
+            dt: 0.025,
+            demos,
+        }
+    }
+
+    #[test]
+    fn missing_or_short_motions_fail_before_any_work() {
+        let config = BenchConfig::builder()
+            .motions(&["Angle", "Sshape"])
+            .build()
+            .unwrap();
+        let calls = std::sync::atomic::AtomicUsize::new(0);
+        let tick = || {
+            calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let err = config
+            .run(&[synthetic_motion("Angle", 3)], &tick)
+            .unwrap_err();
+        assert!(err.to_string().contains("`Sshape`"), "{err}");
+        let err = config
+            .run(
+                &[synthetic_motion("Angle", 3), synthetic_motion("Sshape", 2)],
+                &tick,
+            )
+            .unwrap_err();
+        assert!(matches!(
+            err,
+            BenchError::TooFewDemonstrations {
+                available: 2,
+                requested: 3,
+                ..
+            }
+        ));
+        assert_eq!(calls.load(std::sync::atomic::Ordering::Relaxed), 0);
+    }
+
+    #[test]
+    fn a_synthetic_run_is_complete_and_deterministic_across_thread_counts() {
+        let config = BenchConfig::builder()
+            .motions(&["Angle"])
+            .runs(2)
+            .components(1..=3)
+            .subsample(3)
+            .grid(3)
+            .keep_figures(true)
+            .build()
+            .unwrap();
+        let data = [synthetic_motion("Angle", 3)];
+        let run_on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| config.run(&data, &|| {}).unwrap())
+        };
+        let one = run_on(1);
+        let two = run_on(2);
+        assert_eq!(one.report.without_timings(), two.report.without_timings());
+        let report = &one.report;
+        let methods = Method::AVAILABLE.len();
+        assert_eq!(report.runs.len(), 2 * methods);
+        assert_eq!(report.reproductions.len(), 2 * methods * 3);
+        assert_eq!(report.convergence.len(), methods);
+        assert!(
+            report
+                .convergence
+                .iter()
+                .all(|c| c.check.starts == 9 && c.seed == 0)
+        );
+        for r in report
+            .reproductions
+            .iter()
+            .filter(|r| r.method.starts_with("C-GMR"))
+        {
+            assert!(r.converged, "{r:?}");
+        }
+        assert_eq!(one.figures.len(), 1);
+        assert_eq!(one.figures[0].method, Method::Cgmr);
+        assert_eq!(one.figures[0].reproductions.len(), 3);
+        assert_eq!(report.methods.len(), methods);
+    }
+}
