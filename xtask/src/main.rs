@@ -20,8 +20,8 @@ struct Cli {
 /// One variant per command, one module per command.
 #[derive(Debug, Subcommand)]
 enum Task {
-    /// Our EM + BIC sweep against scikit-learn's on the LASA motions (needs python3 with
-    /// scikit-learn).
+    /// Our EM + BIC sweep against scikit-learn's on the LASA motions, interleaved motion by
+    /// motion (installs scikit-learn into target/peer-venv when needed).
     PeerGmm(peer_gmm::Args),
     /// The LASA benchmark of docs/benchmark.md: table, JSON and figures in --out.
     BenchLasa(bench_lasa::BenchLasaArgs),

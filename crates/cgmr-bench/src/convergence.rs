@@ -7,11 +7,15 @@ use serde::{Deserialize, Serialize};
 /// How much larger than the data's bounding box the grid's box is, per side (protocol: 3x).
 pub const GRID_BOX_SCALE: f64 = 3.0;
 
+/// The most starts [`grid_starts`] makes (`per_side^dim`); the benchmark refuses larger
+/// grids before any work.
+pub const MAX_GRID_STARTS: usize = 1_000_000;
+
 /// `per_side^dim` start points on a regular grid (corners included) over the box of
 /// [`GRID_BOX_SCALE`] times the bounding box of every demonstrated position, centred on it.
 /// A degenerate side (all data at one coordinate) is widened to the box's largest side.
-/// Points are row-major, the last coordinate varying fastest. Empty for `per_side == 0` or
-/// no demonstrations.
+/// Points are row-major, the last coordinate varying fastest. Empty for `per_side == 0`, no
+/// demonstrations, or more than [`MAX_GRID_STARTS`] points.
 pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
     if per_side == 0 {
         return Vec::new();
@@ -44,7 +48,9 @@ pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
                 .collect()
         })
         .collect();
-    let total = per_side.pow(m as u32);
+    let Some(total) = grid_size(per_side, m) else {
+        return Vec::new();
+    };
     (0..total)
         .map(|mut index| {
             let mut point = vec![0.0; m];
@@ -55,6 +61,14 @@ pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
             point
         })
         .collect()
+}
+
+/// `per_side^dim`, if it is at most [`MAX_GRID_STARTS`].
+pub(crate) fn grid_size(per_side: usize, dim: usize) -> Option<usize> {
+    u32::try_from(dim)
+        .ok()
+        .and_then(|d| per_side.checked_pow(d))
+        .filter(|&n| n <= MAX_GRID_STARTS)
 }
 
 /// The diagonal of the bounding box of every demonstrated position (0 for no data). The
@@ -239,6 +253,14 @@ mod tests {
             }
             proptest::prop_assert!(data_diagonal(&[demo]).is_finite());
         }
+    }
+
+    #[test]
+    fn grids_are_bounded() {
+        assert_eq!(grid_size(1000, 2), Some(1_000_000));
+        assert_eq!(grid_size(101, 3), None);
+        assert_eq!(grid_size(usize::MAX, 2), None);
+        assert_eq!(grid_size(3, 0), Some(1));
     }
 
     #[test]

@@ -1,16 +1,18 @@
-//! DTW of two 1000-point 2-D curves: the distance alone (rolling rows) and with the path.
+//! DTW of 2-D curves: the distance alone (rolling rows), with the path (2-bit
+//! back-pointers) and the area after DTW, at 1000 x 1000 points and at 10^4 x 10^3 (a 2 ms
+//! rollout against a demonstration sampled 10 times more slowly).
 
 use std::hint::black_box;
 
 use cgmr_eval::{Path, dtw_area, dtw_distance, dtw_path};
 use criterion::{Criterion, criterion_group, criterion_main};
 
-/// A 1000-point planar spiral arm, scaled like a LASA motion (mm), with a phase offset so
-/// that the two curves differ.
-fn curve(phase: f64) -> Vec<f64> {
-    (0..1000)
+/// `n` points of a planar spiral arm, scaled like a LASA motion (mm), with a phase offset
+/// so that the two curves differ.
+fn curve(n: usize, phase: f64) -> Vec<f64> {
+    (0..n)
         .flat_map(|k| {
-            let t = k as f64 / 999.0;
+            let t = k as f64 / (n - 1) as f64;
             let radius = 150.0 * (1.0 - t);
             let angle = 4.0 * t + phase;
             [radius * angle.cos(), radius * angle.sin()]
@@ -19,7 +21,7 @@ fn curve(phase: f64) -> Vec<f64> {
 }
 
 fn bench_dtw(c: &mut Criterion) {
-    let (first, second) = (curve(0.0), curve(0.3));
+    let (first, second) = (curve(1000, 0.0), curve(1000, 0.3));
     let a = Path::new(2, &first).unwrap();
     let b = Path::new(2, &second).unwrap();
     let mut group = c.benchmark_group("dtw_1000x1000_2d");
@@ -31,6 +33,19 @@ fn bench_dtw(c: &mut Criterion) {
     });
     group.bench_function("area", |bench| {
         bench.iter(|| dtw_area(black_box(a), black_box(b)))
+    });
+    group.finish();
+
+    let (rollout, demo) = (curve(10_000, 0.0), curve(1_000, 0.3));
+    let a = Path::new(2, &rollout).unwrap();
+    let b = Path::new(2, &demo).unwrap();
+    let mut group = c.benchmark_group("dtw_10000x1000_2d");
+    group.sample_size(20);
+    group.bench_function("distance", |bench| {
+        bench.iter(|| dtw_distance(black_box(a), black_box(b)))
+    });
+    group.bench_function("path", |bench| {
+        bench.iter(|| dtw_path(black_box(a), black_box(b)))
     });
     group.finish();
 }

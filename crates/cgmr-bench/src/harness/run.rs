@@ -14,7 +14,7 @@ use cgmr_sim::SimError;
 use rayon::prelude::*;
 
 use super::{BenchConfig, BenchOutput, MotionFigure};
-use crate::convergence::{check_convergence, data_diagonal, grid_starts};
+use crate::convergence::{check_convergence, data_diagonal, grid_size, grid_starts};
 use crate::methods::{Method, SharedFit, TrainedMethod};
 use crate::report::{
     BenchReport, ConvergenceRecord, FailureRecord, Records, ReproductionRecord, RunRecord,
@@ -52,6 +52,16 @@ impl BenchConfig {
                 Ok((name.as_str(), &motion.demos[..self.demos]))
             })
             .collect::<Result<_, BenchError>>()?;
+        for (_, demos) in &motions {
+            let dim = demos.first().map_or(0, Demonstration::dim);
+            if self.grid > 0 && grid_size(self.grid, dim).is_none() {
+                return Err(BenchError::InvalidSetting {
+                    setting: "grid",
+                    value: self.grid as f64,
+                    expected: "at most 10^6 starts (grid points per side ^ dimension)",
+                });
+            }
+        }
         let rollout = RolloutConfig::builder()
             .dt(self.dt)
             .tolerance(Tolerance::RelativeToStart(self.tolerance_fraction))

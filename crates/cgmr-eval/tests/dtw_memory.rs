@@ -1,0 +1,74 @@
+//! Peak heap use of `dtw_path` on 10^4 x 10^3 points, measured with a counting allocator.
+//!
+//! The only test in this binary, so no other test allocates while it measures.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use cgmr_eval::{Path, dtw_distance, dtw_path};
+
+/// The system allocator, counting the bytes in use and their peak.
+struct Counting;
+
+static IN_USE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: every call forwards to `System` with the same arguments; the counters are
+// only statistics.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract for `alloc` is passed on unchanged.
+        let p = unsafe { System.alloc(layout) };
+        if !p.is_null() {
+            let now = IN_USE.fetch_add(layout.size(), Ordering::SeqCst) + layout.size();
+            PEAK.fetch_max(now, Ordering::SeqCst);
+        }
+        p
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: as for `alloc`.
+        unsafe { System.dealloc(ptr, layout) };
+        IN_USE.fetch_sub(layout.size(), Ordering::SeqCst);
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// `n` points of a planar spiral arm of LASA's scale (mm).
+fn spiral(n: usize, phase: f64) -> Vec<f64> {
+    (0..n)
+        .flat_map(|k| {
+            let t = k as f64 / (n - 1) as f64;
+            let (s, c) = (4.0 * t + phase).sin_cos();
+            [150.0 * (1.0 - t) * c, 150.0 * (1.0 - t) * s]
+        })
+        .collect()
+}
+
+#[test]
+fn a_path_between_ten_thousand_and_a_thousand_points_stays_small() {
+    let (n, m) = (10_000, 1_000);
+    let (rollout, demo) = (spiral(n, 0.0), spiral(m, 0.3));
+    let (a, b) = (
+        Path::new(2, &rollout).unwrap(),
+        Path::new(2, &demo).unwrap(),
+    );
+
+    let before = IN_USE.load(Ordering::SeqCst);
+    PEAK.store(before, Ordering::SeqCst);
+    let alignment = dtw_path(a, b).unwrap();
+    let peak = PEAK.load(Ordering::SeqCst) - before;
+
+    // 2 bits per cell (2.5 MB) + three rows of m f64 and m codes + the path (n + m pairs).
+    let expected = n * m.div_ceil(4) + m * (3 * 8 + 1) + (n + m) * 16;
+    assert!(
+        peak <= expected + expected / 10,
+        "peak {peak} bytes, expected about {expected}"
+    );
+    // The bound: below 50 MB (an n x m matrix of f64 would be 80 MB).
+    assert!(peak < 50_000_000, "peak {peak} bytes");
+    assert_eq!(alignment.distance(), dtw_distance(a, b).unwrap());
+    assert!(alignment.path().len() >= n);
+}
