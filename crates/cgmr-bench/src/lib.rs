@@ -34,7 +34,8 @@ mod methods;
 mod report;
 
 pub use convergence::{
-    ConvergenceCheck, GRID_BOX_SCALE, StopPoint, check_convergence, data_diagonal, grid_starts,
+    ConvergenceCheck, GRID_BOX_SCALE, MAX_GRID_STARTS, StopPoint, check_convergence, data_diagonal,
+    grid_starts,
 };
 pub use error::{BenchError, RowError};
 pub use harness::{BenchConfig, BenchConfigBuilder, BenchOutput, MotionFigure};

@@ -98,8 +98,9 @@ impl<'a> TimedPath<'a> {
     /// Pairs `path` with its sample times.
     ///
     /// # Errors
-    /// [`EvalError::TimesLengthMismatch`], and those of [`check_times`]
-    /// (`NonFiniteValue`, `TimesDecreasing`, `Overflow` of the duration).
+    /// [`EvalError::TimesLengthMismatch`]; [`EvalError::NonFiniteValue`],
+    /// [`EvalError::TimesDecreasing`], or [`EvalError::Overflow`] of the duration for bad
+    /// times.
     pub fn new(path: Path<'a>, times: &'a [f64]) -> Result<Self, EvalError> {
         if times.len() != path.num_points() {
             return Err(EvalError::TimesLengthMismatch {

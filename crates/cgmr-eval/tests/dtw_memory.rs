@@ -67,6 +67,7 @@ fn a_path_between_ten_thousand_and_a_thousand_points_stays_small() {
         peak <= expected + expected / 10,
         "peak {peak} bytes, expected about {expected}"
     );
+    eprintln!("peak heap use of dtw_path on {n} x {m} points: {peak} bytes");
     // The bound: below 50 MB (an n x m matrix of f64 would be 80 MB).
     assert!(peak < 50_000_000, "peak {peak} bytes");
     assert_eq!(alignment.distance(), dtw_distance(a, b).unwrap());
