@@ -1,22 +1,7 @@
 //! A tiny LASA benchmark (2 motions, 1 run, no figures) through the harness API, when the
 //! dataset is present.
 
-use std::path::PathBuf;
-
-use cgmr_eval::{BenchConfig, BenchReport, Method};
-
-/// The LASA directory (`cgmr_data::lasa::find_dir`: `CGMR_LASA_DIR`, then the cache).
-/// `None` (with a message) when absent, except under CI where absence fails the test.
-fn lasa_dir(test: &str) -> Option<PathBuf> {
-    match cgmr_data::lasa::find_dir(None) {
-        Ok(found) => Some(found.path),
-        Err(error) => {
-            assert!(std::env::var_os("CI").is_none(), "{error}");
-            eprintln!("{error}; skipping {test}");
-            None
-        }
-    }
-}
+use cgmr_bench::{BenchConfig, BenchReport, Method};
 
 fn all_finite(values: &[f64]) -> bool {
     values.iter().all(|v| v.is_finite())
@@ -24,7 +9,8 @@ fn all_finite(values: &[f64]) -> bool {
 
 #[test]
 fn tiny_bench_is_complete_and_the_c_gmr_rows_converge() {
-    let Some(dir) = lasa_dir("tiny_bench_is_complete_and_the_c_gmr_rows_converge") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("tiny_bench_is_complete_and_the_c_gmr_rows_converge")
+    else {
         return;
     };
     let motions = ["Angle", "Sshape"];
@@ -51,10 +37,18 @@ fn tiny_bench_is_complete_and_the_c_gmr_rows_converge() {
                 assert_eq!(hits.len(), 1, "{method} {motion} demo {demo}");
                 let r = hits[0];
                 assert!(
-                    all_finite(&[r.area, r.sea, r.dtwd, r.final_distance, r.duration]),
+                    all_finite(&[
+                        r.area,
+                        r.sea,
+                        r.dtwd,
+                        r.dtwd_per_pair,
+                        r.final_distance,
+                        r.duration
+                    ]),
                     "{r:?}"
                 );
                 assert!(r.area >= 0.0 && r.sea >= 0.0 && r.dtwd >= 0.0);
+                assert!(r.dtwd_per_pair > 0.0 && r.dtwd_per_pair <= r.dtwd);
                 if method.guarantees_convergence() {
                     assert!(r.converged, "{r:?}");
                 }
@@ -87,6 +81,7 @@ fn tiny_bench_is_complete_and_the_c_gmr_rows_converge() {
             row.area,
             row.sea,
             row.dtwd,
+            row.dtwd_per_pair,
             row.velocity_error,
             row.training_time_s,
             row.final_distance,
@@ -123,7 +118,7 @@ fn tiny_bench_is_complete_and_the_c_gmr_rows_converge() {
 
 #[test]
 fn missing_motion_file_names_the_file() {
-    let Some(dir) = lasa_dir("missing_motion_file_names_the_file") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("missing_motion_file_names_the_file") else {
         return;
     };
     let empty = std::env::temp_dir().join(format!("cgmr-bench-empty-{}", std::process::id()));
@@ -138,7 +133,7 @@ fn missing_motion_file_names_the_file() {
 
 #[test]
 fn results_do_not_depend_on_the_thread_count() {
-    let Some(dir) = lasa_dir("results_do_not_depend_on_the_thread_count") else {
+    let Some(dir) = cgmr_testkit::lasa_dir("results_do_not_depend_on_the_thread_count") else {
         return;
     };
     let config = BenchConfig::builder()
@@ -160,7 +155,7 @@ fn results_do_not_depend_on_the_thread_count() {
     assert_eq!(two.report.timing.threads, 2);
     // Compared as JSON text, so a difference shows as a short first mismatch.
     let text =
-        |o: &cgmr_eval::BenchOutput| serde_json::to_string(&o.report.without_timings()).unwrap();
+        |o: &cgmr_bench::BenchOutput| serde_json::to_string(&o.report.without_timings()).unwrap();
     let (a, b) = (text(&one), text(&two));
     let first_difference = a.bytes().zip(b.bytes()).position(|(x, y)| x != y);
     assert!(a == b, "reports differ from byte {first_difference:?}");
