@@ -1,0 +1,307 @@
+//! Per-component kernels of the E- and M-steps: const-generic ones for small dimensions,
+//! general ones for any dimension, and the vectorisable reductions and `exp` they use.
+
+/// Samples processed together by the fixed-dimension kernels: lane arrays of this width
+/// are what the compiler turns into SIMD registers.
+const LANES: usize = 4;
+
+/// `offset - |P (x_i - mean)|^2 / 2` for every sample `i` into `out`, for a dimension known
+/// at compile time: one pass over the samples, `LANES` at a time, with the matrix in
+/// registers.
+// Index loops over the lanes and the triangle keep the arithmetic in the straight-line form
+// the vectoriser recognises.
+#[allow(clippy::needless_range_loop)]
+#[inline]
+pub(super) fn log_probs_fixed<const D: usize>(
+    columns: &[f64],
+    precision: &[f64],
+    mean: &[f64],
+    offset: f64,
+    out: &mut [f64],
+) {
+    let n = out.len();
+    let p: [[f64; D]; D] = std::array::from_fn(|r| std::array::from_fn(|j| precision[r * D + j]));
+    let m: [f64; D] = std::array::from_fn(|j| mean[j]);
+    let whole = n - n % LANES;
+    let mut x = [[0.0; LANES]; D];
+    for base in (0..whole).step_by(LANES) {
+        for (j, lanes) in x.iter_mut().enumerate() {
+            let col = &columns[j * n + base..j * n + base + LANES];
+            for (v, c) in lanes.iter_mut().zip(col) {
+                *v = c - m[j];
+            }
+        }
+        let mut quad = [0.0; LANES];
+        for r in 0..D {
+            let mut w = [0.0; LANES];
+            for j in 0..=r {
+                for l in 0..LANES {
+                    w[l] += p[r][j] * x[j][l];
+                }
+            }
+            for l in 0..LANES {
+                quad[l] += w[l] * w[l];
+            }
+        }
+        for (o, q) in out[base..base + LANES].iter_mut().zip(quad) {
+            *o = offset - 0.5 * q;
+        }
+    }
+    for (i, o) in out.iter_mut().enumerate().skip(whole) {
+        let xi: [f64; D] = std::array::from_fn(|j| columns[j * n + i] - m[j]);
+        let mut quad = 0.0;
+        for r in 0..D {
+            let w: f64 = (0..=r).map(|j| p[r][j] * xi[j]).sum();
+            quad += w * w;
+        }
+        *o = offset - 0.5 * quad;
+    }
+}
+
+/// Weighted mean and covariance (lower triangle mirrored, before regularisation) of the
+/// samples with weights `resp` and `inv_mass = 1 / total weight`, for a dimension known at
+/// compile time: two passes, `LANES` samples at a time.
+#[inline]
+pub(super) fn moments_fixed<const D: usize>(
+    columns: &[f64],
+    resp: &[f64],
+    inv_mass: f64,
+    mean_out: &mut [f64],
+    cov_out: &mut [f64],
+) {
+    let n = resp.len();
+    let whole = n - n % LANES;
+    let mut x = [[0.0; LANES]; D];
+    let mut r = [0.0; LANES];
+    let load = |base: usize, x: &mut [[f64; LANES]; D], r: &mut [f64; LANES]| {
+        r.copy_from_slice(&resp[base..base + LANES]);
+        for (j, lanes) in x.iter_mut().enumerate() {
+            lanes.copy_from_slice(&columns[j * n + base..j * n + base + LANES]);
+        }
+    };
+    let mut sums = [[0.0; LANES]; D];
+    for base in (0..whole).step_by(LANES) {
+        load(base, &mut x, &mut r);
+        for j in 0..D {
+            for l in 0..LANES {
+                sums[j][l] += r[l] * x[j][l];
+            }
+        }
+    }
+    let mut m = [0.0; D];
+    for j in 0..D {
+        let tail: f64 = (whole..n).map(|i| resp[i] * columns[j * n + i]).sum();
+        m[j] = ((sums[j][0] + sums[j][1]) + (sums[j][2] + sums[j][3]) + tail) * inv_mass;
+    }
+    let mut cross = [[[0.0; LANES]; D]; D];
+    for base in (0..whole).step_by(LANES) {
+        load(base, &mut x, &mut r);
+        for (j, lanes) in x.iter_mut().enumerate() {
+            for v in lanes.iter_mut() {
+                *v -= m[j];
+            }
+        }
+        for a in 0..D {
+            let weighted: [f64; LANES] = std::array::from_fn(|l| r[l] * x[a][l]);
+            for b in 0..=a {
+                for l in 0..LANES {
+                    cross[a][b][l] += weighted[l] * x[b][l];
+                }
+            }
+        }
+    }
+    for a in 0..D {
+        for b in 0..=a {
+            let tail: f64 = (whole..n)
+                .map(|i| resp[i] * (columns[a * n + i] - m[a]) * (columns[b * n + i] - m[b]))
+                .sum();
+            let s = &cross[a][b];
+            let v = ((s[0] + s[1]) + (s[2] + s[3]) + tail) * inv_mass;
+            cov_out[a * D + b] = v;
+            cov_out[b * D + a] = v;
+        }
+    }
+    mean_out.copy_from_slice(&m);
+}
+
+/// [`log_probs_fixed`] for any dimension, from centred columns: one elementwise pass per
+/// entry of the triangular factor.
+pub(super) fn log_probs_any(
+    centred: &[f64],
+    precision: &[f64],
+    d: usize,
+    offset: f64,
+    quad: &mut [f64],
+    whitened: &mut [f64],
+    out: &mut [f64],
+) {
+    let n = out.len();
+    let quad = &mut quad[..n];
+    let whitened = &mut whitened[..n];
+    quad.fill(0.0);
+    for row in 0..d {
+        whitened.fill(0.0);
+        for (j, &p) in precision[row * d..row * d + row + 1].iter().enumerate() {
+            for (w, x) in whitened.iter_mut().zip(&centred[j * n..(j + 1) * n]) {
+                *w += p * x;
+            }
+        }
+        for (q, w) in quad.iter_mut().zip(whitened.iter()) {
+            *q += w * w;
+        }
+    }
+    for (o, q) in out.iter_mut().zip(quad.iter()) {
+        *o = offset - 0.5 * q;
+    }
+}
+
+/// [`moments_fixed`] for any dimension: one vectorised dot product per entry.
+pub(super) fn moments_any(
+    columns: &[f64],
+    resp: &[f64],
+    inv_mass: f64,
+    mean: &mut [f64],
+    cov: &mut [f64],
+    centred: &mut [f64],
+    weighted: &mut [f64],
+) {
+    let n = resp.len();
+    let d = mean.len();
+    for (j, m) in mean.iter_mut().enumerate() {
+        *m = dot(resp, &columns[j * n..(j + 1) * n]) * inv_mass;
+    }
+    center_columns(columns, mean, n, centred);
+    let weighted = &mut weighted[..n];
+    for i in 0..d {
+        for ((w, r), x) in weighted
+            .iter_mut()
+            .zip(resp)
+            .zip(&centred[i * n..(i + 1) * n])
+        {
+            *w = r * x;
+        }
+        for j in 0..=i {
+            let v = dot(weighted, &centred[j * n..(j + 1) * n]) * inv_mass;
+            cov[i * d + j] = v;
+            cov[j * d + i] = v;
+        }
+    }
+}
+
+/// `columns - mean` per coordinate (`d x n`) into `out`.
+#[inline]
+pub(super) fn center_columns(columns: &[f64], mean: &[f64], n: usize, out: &mut [f64]) {
+    for (j, &m) in mean.iter().enumerate() {
+        for (o, x) in out[j * n..(j + 1) * n]
+            .iter_mut()
+            .zip(&columns[j * n..(j + 1) * n])
+        {
+            *o = x - m;
+        }
+    }
+}
+
+/// Sum with four interleaved accumulators: a fixed order the compiler can vectorise.
+#[inline]
+pub(super) fn sum(a: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let chunks = a.chunks_exact(4);
+    let tail: f64 = chunks.remainder().iter().sum();
+    for chunk in chunks {
+        for (s, v) in acc.iter_mut().zip(chunk) {
+            *s += v;
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// Dot product with four interleaved accumulators (see [`sum`]).
+#[inline]
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for ((s, p), q) in acc.iter_mut().zip(x).zip(y) {
+            *s += p * q;
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// `exp(x)` for `x <= 0` (including `-inf`), branch-free so that loops over it vectorise;
+/// relative error below `1e-15`. Results below `exp(-708)` (about `3e-308`, the edge of
+/// the normal range) are flushed to zero: next to the largest term of a log-sum-exp, which
+/// is 1, they are far below rounding.
+#[inline]
+pub(super) fn exp_non_positive(x: f64) -> f64 {
+    const LOG2_E: f64 = std::f64::consts::LOG2_E;
+    // ln 2 split so that `k * LN2_HI` is exact for |k| < 2^11.
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    // Adding 1.5 * 2^52 rounds to an integer held in the low mantissa bits.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    const FLUSH_BELOW: f64 = -708.0;
+    let clamped = if x < FLUSH_BELOW { FLUSH_BELOW } else { x };
+    let shifted = clamped * LOG2_E + ROUND;
+    let k = shifted - ROUND;
+    let r = (clamped - k * LN2_HI) - k * LN2_LO; // |r| <= ln(2) / 2
+    // Near-minimax (Chebyshev) polynomial of degree 11 on |r| <= ln(2) / 2: error 3e-18.
+    let mut p = 2.511_003_760_596_377_8e-8;
+    for coefficient in [
+        2.763_263_963_904_103e-7,
+        2.755_724_091_857_897e-6,
+        2.480_148_548_232_849e-5,
+        1.984_126_989_004_711_4e-4,
+        1.388_888_895_231_477_5e-3,
+        8.333_333_333_319_601e-3,
+        4.166_666_666_648_809e-2,
+        1.666_666_666_666_668e-1,
+        5.000_000_000_000_018e-1,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + coefficient;
+    }
+    // 2^k from the integer in the low bits of `shifted`; k is in [-1022, 0] here.
+    let scale = f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52);
+    if x < FLUSH_BELOW { 0.0 } else { p * scale }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_exp_matches_std() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=200_000 {
+            let x = -708.0 * i as f64 / 200_000.0;
+            let expected = x.exp();
+            let got = exp_non_positive(x);
+            worst = worst.max((got - expected).abs() / expected);
+        }
+        assert!(worst < 1e-15, "worst relative error {worst:e}");
+        assert_eq!(exp_non_positive(0.0), 1.0);
+        assert_eq!(exp_non_positive(-708.5), 0.0);
+        assert_eq!(exp_non_positive(f64::NEG_INFINITY), 0.0);
+        assert!(exp_non_positive(-1e-300) == 1.0);
+    }
+
+    #[test]
+    fn reductions_match_naive_sums() {
+        for len in [0, 1, 3, 4, 5, 8, 13] {
+            let a: Vec<f64> = (0..len).map(|i| 0.5 + i as f64).collect();
+            let b: Vec<f64> = (0..len).map(|i| 2.0 - i as f64 * 0.25).collect();
+            let naive_sum: f64 = a.iter().sum();
+            let naive_dot: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
+            assert!((sum(&a) - naive_sum).abs() <= 1e-12 * naive_sum.abs().max(1.0));
+            assert!((dot(&a, &b) - naive_dot).abs() <= 1e-12 * naive_dot.abs().max(1.0));
+        }
+    }
+}
