@@ -208,7 +208,7 @@ pub fn run(args: &Args) -> Result<(), PeerError> {
         let mut times = Vec::with_capacity(args.repeats);
         for _ in 0..args.repeats {
             let start = Instant::now();
-            let result = select_components(1..=args.k_max, &first, &flat, 4, Criterion::Bic);
+            let result = select_components(1..=args.k_max, &first, 4, &flat, Criterion::Bic);
             times.push(start.elapsed());
             result.map_err(fit_error)?;
         }
@@ -222,7 +222,7 @@ pub fn run(args: &Args) -> Result<(), PeerError> {
         };
         for &seed in &seeds {
             let config = template(seed).map_err(fit_error)?;
-            let selection = select_components(1..=args.k_max, &config, &flat, 4, Criterion::Bic)
+            let selection = select_components(1..=args.k_max, &config, 4, &flat, Criterion::Bic)
                 .map_err(fit_error)?;
             let scores = &selection.scores;
             motion

@@ -31,7 +31,7 @@ fn bench(c: &mut Criterion) {
             data.extend_from_slice(d.velocity(i));
         }
     }
-    let (em, _) = EmConfig::builder(5).build().unwrap().fit(&data, 4).unwrap();
+    let (em, _) = EmConfig::builder(5).build().unwrap().fit(4, &data).unwrap();
     let mut group = c.benchmark_group("learn");
     group.sample_size(10);
     for objective in [Objective::Likelihood, Objective::Mse] {

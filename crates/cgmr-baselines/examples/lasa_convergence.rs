@@ -69,8 +69,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let selection = select_components(
             1..=15,
             &EmConfig::builder(1).build()?,
-            &data,
             2 * m,
+            &data,
             Criterion::Bic,
         )?;
         let mut counts = [0usize; 4];

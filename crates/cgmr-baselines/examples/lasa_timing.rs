@@ -61,8 +61,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let selection = select_components(
             1..=15,
             &EmConfig::builder(1).build()?,
-            &data,
             2 * m,
+            &data,
             Criterion::Bic,
         )?;
         let bic_time = t.elapsed();

@@ -41,7 +41,7 @@
 //!         data.extend_from_slice(d.velocity(i));
 //!     }
 //! }
-//! let (em, _) = EmConfig::builder(3).build()?.fit(&data, 4)?;
+//! let (em, _) = EmConfig::builder(3).build()?.fit(4, &data)?;
 //!
 //! let (seds, report) = SedsConfig::builder().build()?.learn(&demos, &em)?;
 //! assert!(report.max_eigenvalue < 0.0);

@@ -72,7 +72,7 @@ fn bic_sweep(c: &mut Criterion) {
         .expect("default settings are valid");
     c.bench_function("bic_sweep_k1_15_300x4", |b| {
         b.iter(|| {
-            select_components(1..=15, &template, black_box(&data), 4, Score::Bic)
+            select_components(1..=15, &template, 4, black_box(&data), Score::Bic)
                 .expect("the synthetic motion fits")
         })
     });

@@ -27,7 +27,7 @@ fn synthetic_motion() -> Vec<f64> {
 fn main() -> Result<(), GmmError> {
     let data = synthetic_motion();
     let template = EmConfig::builder(1).build()?;
-    let selection = select_components(1..=10, &template, &data, 4, Criterion::Bic)?;
+    let selection = select_components(1..=10, &template, 4, &data, Criterion::Bic)?;
     println!("   K   mean ll        BIC        AIC  iterations converged");
     for s in &selection.scores {
         println!(

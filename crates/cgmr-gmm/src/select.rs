@@ -85,8 +85,8 @@ pub struct ModelSelection {
 pub fn select_components(
     ks: RangeInclusive<usize>,
     template: &EmConfig,
-    data: &[f64],
     dim: usize,
+    data: &[f64],
     criterion: Criterion,
 ) -> Result<ModelSelection, GmmError> {
     let (start, end) = (*ks.start(), *ks.end());
@@ -96,7 +96,7 @@ pub fn select_components(
     if start == 0 {
         return Err(GmmError::NoComponents);
     }
-    let n = validate_data(data, dim)?;
+    let n = validate_data(dim, data)?;
     if end > n {
         return Err(GmmError::TooFewSamples {
             samples: n,
@@ -115,7 +115,7 @@ pub fn select_components(
         let k = config.n_components();
         let (model, report) =
             config
-                .fit_validated(data, dim, &mut workspace)
+                .fit_validated(dim, data, &mut workspace)
                 .map_err(|source| GmmError::SelectionFailed {
                     n_components: k,
                     source: Box::new(source),
@@ -171,7 +171,7 @@ mod tests {
     fn bic_and_aic_follow_their_formulas() {
         let data = three_clusters();
         let template = EmConfig::builder(1).build().unwrap();
-        let sel = select_components(1..=4, &template, &data, 2, Criterion::Bic).unwrap();
+        let sel = select_components(1..=4, &template, 2, &data, Criterion::Bic).unwrap();
         assert_eq!(sel.scores.len(), 4);
         for s in &sel.scores {
             let k = s.n_components;
@@ -194,15 +194,15 @@ mod tests {
         #[allow(clippy::reversed_empty_ranges)]
         let empty = 3..=2;
         assert!(matches!(
-            select_components(empty, &template, &data, 2, Criterion::Bic),
+            select_components(empty, &template, 2, &data, Criterion::Bic),
             Err(GmmError::EmptyRange { start: 3, end: 2 })
         ));
         assert!(matches!(
-            select_components(0..=2, &template, &data, 2, Criterion::Aic),
+            select_components(0..=2, &template, 2, &data, Criterion::Aic),
             Err(GmmError::NoComponents)
         ));
         assert!(matches!(
-            select_components(1..=91, &template, &data, 2, Criterion::Bic),
+            select_components(1..=91, &template, 2, &data, Criterion::Bic),
             Err(GmmError::TooFewSamples {
                 samples: 90,
                 components: 91
@@ -214,7 +214,7 @@ mod tests {
     fn failed_fit_names_its_component_count() {
         let data = vec![2.0; 20];
         let template = EmConfig::builder(1).reg_covar(0.0).build().unwrap();
-        let err = select_components(1..=2, &template, &data, 2, Criterion::Bic).unwrap_err();
+        let err = select_components(1..=2, &template, 2, &data, Criterion::Bic).unwrap_err();
         assert!(
             matches!(
                 err,

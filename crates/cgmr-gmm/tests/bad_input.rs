@@ -3,7 +3,7 @@
 use cgmr_gmm::{Criterion, EmConfig, GmmError, Init, select_components};
 
 fn fit(k: usize, data: &[f64], dim: usize) -> Result<cgmr_gmm::GaussianMixture, GmmError> {
-    EmConfig::builder(k).build()?.fit(data, dim).map(|(m, _)| m)
+    EmConfig::builder(k).build()?.fit(dim, data).map(|(m, _)| m)
 }
 
 fn good_data() -> Vec<f64> {
@@ -26,7 +26,7 @@ fn non_finite_samples_name_their_index() {
         ));
         let template = EmConfig::builder(1).build().unwrap();
         assert!(matches!(
-            select_components(1..=3, &template, &data, 2, Criterion::Bic),
+            select_components(1..=3, &template, 2, &data, Criterion::Bic),
             Err(GmmError::NonFinite { index: 13, .. })
         ));
     }
@@ -86,7 +86,7 @@ fn identical_samples_fit_thanks_to_reg_covar() {
         .collect();
     for k in 1..=4 {
         let config = EmConfig::builder(k).reg_covar(1e-6).build().unwrap();
-        let (model, report) = config.fit(&data, 3).unwrap();
+        let (model, report) = config.fit(3, &data).unwrap();
         assert!(report.mean_log_likelihood.is_finite());
         assert!(model.means().iter().all(|m| m.is_finite()));
         // Every covariance is reg_covar * I.
@@ -107,7 +107,7 @@ fn identical_samples_fit_thanks_to_reg_covar() {
 fn identical_samples_without_reg_covar_fail_clearly() {
     let data: Vec<f64> = std::iter::repeat_n([3.0, -1.0], 30).flatten().collect();
     let config = EmConfig::builder(2).reg_covar(0.0).build().unwrap();
-    let err = config.fit(&data, 2).unwrap_err();
+    let err = config.fit(2, &data).unwrap_err();
     assert!(
         matches!(err, GmmError::CollapsedComponent { .. }),
         "{err:?}"
@@ -121,7 +121,7 @@ fn samples_on_a_line_without_reg_covar_fail_clearly() {
     let data: Vec<f64> = (0..30).flat_map(|i| [i as f64, 2.0 * i as f64]).collect();
     let config = EmConfig::builder(1).reg_covar(0.0).build().unwrap();
     assert!(matches!(
-        config.fit(&data, 2),
+        config.fit(2, &data),
         Err(GmmError::CollapsedComponent { component: 0 })
     ));
     // ... and fit with the default regularisation.
@@ -138,7 +138,7 @@ fn time_segments_that_do_not_match_the_data() {
         .build()
         .unwrap();
     assert!(matches!(
-        config.fit(&data, 2),
+        config.fit(2, &data),
         Err(GmmError::SegmentLengthsMismatch {
             total: 19,
             samples: 20
@@ -151,7 +151,7 @@ fn time_segments_that_do_not_match_the_data() {
         .build()
         .unwrap();
     assert!(matches!(
-        select_components(1..=11, &template, &data, 2, Criterion::Bic),
+        select_components(1..=11, &template, 2, &data, Criterion::Bic),
         Err(GmmError::SegmentTooShort { components: 11, .. })
     ));
 }

@@ -11,7 +11,7 @@ fn assert_recovers(truth: &common::Truth, n: usize, seed: u64, mean_tol: f64) {
         .seed(seed)
         .build()
         .unwrap();
-    let (model, report) = config.fit(&data, truth.dim).unwrap();
+    let (model, report) = config.fit(truth.dim, &data).unwrap();
     assert!(report.converged, "{report:?}");
     let d = truth.dim;
     let perm =
@@ -66,7 +66,7 @@ fn log_likelihood_never_decreases() {
                 .seed(seed)
                 .build()
                 .unwrap();
-            let (_, report) = config.fit(&data, truth.dim).unwrap();
+            let (_, report) = config.fit(truth.dim, &data).unwrap();
             assert!(report.reseeded.is_empty());
             assert!(report.lower_bound_history.len() >= 2);
             for pair in report.lower_bound_history.windows(2) {
@@ -89,7 +89,7 @@ fn log_likelihood_never_decreases() {
 fn report_matches_the_returned_model() {
     let truth = three_in_2d();
     let data = truth.sample(500, 5);
-    let (model, report) = EmConfig::builder(3).build().unwrap().fit(&data, 2).unwrap();
+    let (model, report) = EmConfig::builder(3).build().unwrap().fit(2, &data).unwrap();
     let ll = model.mean_log_likelihood(&data).unwrap();
     assert!((ll - report.mean_log_likelihood).abs() <= 1e-10 * ll.abs());
     assert_eq!(report.iterations, report.lower_bound_history.len());
@@ -104,12 +104,12 @@ fn fits_are_deterministic_and_restarts_only_help() {
     let truth = four_in_4d();
     let data = truth.sample(400, 6);
     let one = EmConfig::builder(6).seed(9).build().unwrap();
-    let (a, ra) = one.fit(&data, 4).unwrap();
-    let (b, rb) = one.fit(&data, 4).unwrap();
+    let (a, ra) = one.fit(4, &data).unwrap();
+    let (b, rb) = one.fit(4, &data).unwrap();
     assert_eq!(a, b);
     assert_eq!(ra, rb);
     let five = one.to_builder().n_init(5).build().unwrap();
-    let (_, r5) = five.fit(&data, 4).unwrap();
+    let (_, r5) = five.fit(4, &data).unwrap();
     // Restart 0 of the five is the single run, and the best lower bound wins.
     assert!(r5.lower_bound >= ra.lower_bound);
     assert!(r5.best_init < 5);
@@ -121,7 +121,7 @@ fn bic_picks_the_true_number_of_components() {
         let data = truth.sample(600, seed);
         let template = EmConfig::builder(1).seed(seed).n_init(2).build().unwrap();
         let selection =
-            select_components(1..=7, &template, &data, truth.dim, Criterion::Bic).unwrap();
+            select_components(1..=7, &template, truth.dim, &data, Criterion::Bic).unwrap();
         assert_eq!(
             selection.best_n_components,
             truth.weights.len(),
@@ -145,8 +145,8 @@ fn aic_never_picks_fewer_components_than_bic() {
     let truth = three_in_2d();
     let data = truth.sample(300, 10);
     let template = EmConfig::builder(1).seed(1).build().unwrap();
-    let bic = select_components(1..=6, &template, &data, 2, Criterion::Bic).unwrap();
-    let aic = select_components(1..=6, &template, &data, 2, Criterion::Aic).unwrap();
+    let bic = select_components(1..=6, &template, 2, &data, Criterion::Bic).unwrap();
+    let aic = select_components(1..=6, &template, 2, &data, Criterion::Aic).unwrap();
     for (b, a) in bic.scores.iter().zip(&aic.scores) {
         assert_eq!(
             b.mean_log_likelihood, a.mean_log_likelihood,
@@ -174,7 +174,7 @@ fn time_segments_follow_demonstrations() {
         })
         .build()
         .unwrap();
-    let (model, report) = config.fit(&data, 2).unwrap();
+    let (model, report) = config.fit(2, &data).unwrap();
     assert_eq!(report.best_init, 0);
     let mut xs: Vec<f64> = (0..3).map(|k| model.mean(k)[0]).collect();
     let sorted = {
@@ -195,7 +195,7 @@ fn time_segments_follow_demonstrations() {
         .seed(99)
         .build()
         .unwrap()
-        .fit(&data, 2)
+        .fit(2, &data)
         .unwrap();
     assert_eq!(again.0, model);
 }
@@ -204,7 +204,7 @@ fn time_segments_follow_demonstrations() {
 fn a_fitted_model_round_trips_through_a_file() {
     let truth = three_in_2d();
     let data = truth.sample(300, 11);
-    let (model, _) = EmConfig::builder(3).build().unwrap().fit(&data, 2).unwrap();
+    let (model, _) = EmConfig::builder(3).build().unwrap().fit(2, &data).unwrap();
     let dir = std::env::temp_dir().join(format!("cgmr-gmm-em-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("model.cgmr");

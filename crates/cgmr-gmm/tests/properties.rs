@@ -110,7 +110,7 @@ proptest! {
         ))
     ) {
         let config = EmConfig::builder(k).reg_covar(reg).seed(seed).build().unwrap();
-        if let Ok((model, report)) = config.fit(&data, d) {
+        if let Ok((model, report)) = config.fit(d, &data) {
             prop_assert_eq!(model.n_components(), k);
             prop_assert!(report.mean_log_likelihood.is_finite());
             prop_assert!(report.lower_bound_history.iter().all(|v| v.is_finite()));

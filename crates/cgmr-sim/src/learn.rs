@@ -143,7 +143,7 @@ impl CgmrConfig {
 
         let selection_start = Instant::now();
         let selection =
-            select_components(self.components.clone(), &em, &data, 2 * m, self.criterion)?;
+            select_components(self.components.clone(), &em, 2 * m, &data, self.criterion)?;
         let selection_time = selection_start.elapsed();
 
         let regression_start = Instant::now();

@@ -48,7 +48,7 @@ pub fn em_mixture(demos: &[Demonstration], k: usize) -> GaussianMixture {
         .seed(3)
         .build()
         .unwrap()
-        .fit(&data, 4)
+        .fit(4, &data)
         .unwrap()
         .0
 }

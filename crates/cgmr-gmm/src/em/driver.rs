@@ -15,17 +15,17 @@ impl EmConfig {
     /// (length not a multiple of `dim`), [`GmmError::NonFinite`] (NaN or infinite sample),
     /// [`GmmError::TooFewSamples`] (`n < K`), [`GmmError::SegmentLengthsMismatch`],
     /// [`GmmError::CollapsedComponent`], [`GmmError::NumericalOverflow`].
-    pub fn fit(&self, data: &[f64], dim: usize) -> Result<(GaussianMixture, FitReport), GmmError> {
-        let n = validate_data(data, dim)?;
+    pub fn fit(&self, dim: usize, data: &[f64]) -> Result<(GaussianMixture, FitReport), GmmError> {
+        let n = validate_data(dim, data)?;
         let mut workspace = Workspace::new(n, dim, self.n_components);
-        self.fit_validated(data, dim, &mut workspace)
+        self.fit_validated(dim, data, &mut workspace)
     }
 
     /// Fits on data already checked by [`validate_data`], reusing `workspace`.
     pub(crate) fn fit_validated(
         &self,
-        data: &[f64],
         dim: usize,
+        data: &[f64],
         workspace: &mut Workspace,
     ) -> Result<(GaussianMixture, FitReport), GmmError> {
         let n = data.len() / dim;
@@ -149,7 +149,7 @@ impl EmConfig {
 }
 
 /// Checks `data` (`n x dim` row-major) once and returns `n`.
-pub(crate) fn validate_data(data: &[f64], dim: usize) -> Result<usize, GmmError> {
+pub(crate) fn validate_data(dim: usize, data: &[f64]) -> Result<usize, GmmError> {
     if dim == 0 {
         return Err(GmmError::ZeroDimension);
     }
@@ -200,7 +200,7 @@ mod tests {
         config.run_restart(&data, &mut ws, 0).unwrap();
         assert_eq!(&ws.labels[..20], &[[0; 10], [1; 10]].concat()[..]);
         assert_eq!(&ws.labels[20..], &[[0; 10], [1; 10]].concat()[..]);
-        let bad = config.fit(&data[..38], 1);
+        let bad = config.fit(1, &data[..38]);
         assert!(matches!(
             bad,
             Err(GmmError::SegmentLengthsMismatch {
@@ -213,7 +213,7 @@ mod tests {
     #[test]
     fn fit_finds_both_clusters() {
         let data = two_clusters();
-        let (model, report) = EmConfig::builder(2).build().unwrap().fit(&data, 1).unwrap();
+        let (model, report) = EmConfig::builder(2).build().unwrap().fit(1, &data).unwrap();
         let mut means = model.means().to_vec();
         means.sort_by(f64::total_cmp);
         assert!(
@@ -230,7 +230,7 @@ mod tests {
     fn empty_component_is_reseeded_not_nan() {
         // Identical samples: k-means leaves components empty; reg_covar keeps them usable.
         let data = vec![1.5; 12];
-        let (model, report) = EmConfig::builder(3).build().unwrap().fit(&data, 2).unwrap();
+        let (model, report) = EmConfig::builder(3).build().unwrap().fit(2, &data).unwrap();
         assert!(!report.reseeded.is_empty());
         assert!(report.mean_log_likelihood.is_finite());
         assert!(model.means().iter().all(|m| (m - 1.5).abs() < 1e-12));
@@ -243,7 +243,7 @@ mod tests {
             .reg_covar(0.0)
             .build()
             .unwrap()
-            .fit(&data, 2)
+            .fit(2, &data)
             .unwrap_err();
         assert!(
             matches!(err, GmmError::CollapsedComponent { .. }),
@@ -257,7 +257,7 @@ mod tests {
         let err = EmConfig::builder(1)
             .build()
             .unwrap()
-            .fit(&data, 1)
+            .fit(1, &data)
             .unwrap_err();
         assert!(matches!(err, GmmError::NumericalOverflow { .. }), "{err:?}");
     }
