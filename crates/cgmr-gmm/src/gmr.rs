@@ -548,7 +548,8 @@ mod tests {
     use faer::linalg::solvers::DenseSolveCore;
     use proptest::prelude::*;
 
-    /// A random but valid mixture: covariances `B B^T + eps I`, with scales from `scale`.
+    /// A random but valid mixture: covariances `scale^2 (B B^T + 0.1 I)`, means `scale * raw`.
+    /// Zero weights are kept; if every weight is zero the first becomes 1.
     fn mixture_from(
         d: usize,
         raw_weights: &[f64],
@@ -557,6 +558,10 @@ mod tests {
         scale: f64,
     ) -> GaussianMixture {
         let k = raw_weights.len();
+        let mut raw_weights = raw_weights.to_vec();
+        if raw_weights.iter().all(|w| *w == 0.0) {
+            raw_weights[0] = 1.0;
+        }
         let sum: f64 = raw_weights.iter().sum();
         let weights = raw_weights.iter().map(|w| w / sum).collect();
         let means = raw_means.iter().map(|m| m * scale).collect();
@@ -574,48 +579,124 @@ mod tests {
         GaussianMixture::new(d, weights, means, covariances).unwrap()
     }
 
-    /// Direct dense computation with faer: explicit inverses and determinants, densities
-    /// exponentiated relative to the largest (the same maths by another route).
-    fn oracle(mixture: &GaussianMixture, m: usize, x: &[f64]) -> Vec<f64> {
+    fn frobenius(a: &Mat<f64>) -> f64 {
+        let mut s = 0.0;
+        for j in 0..a.ncols() {
+            for i in 0..a.nrows() {
+                s += a[(i, j)] * a[(i, j)];
+            }
+        }
+        s.sqrt()
+    }
+
+    fn norm(v: &[f64]) -> f64 {
+        v.iter().map(|x| x * x).sum::<f64>().sqrt()
+    }
+
+    /// The regression computed by another route (explicit inverses and determinants with
+    /// faer, `y^k = m_y + A (x - m_x)`, densities exponentiated relative to the largest),
+    /// and the rounding error either route may make, per output.
+    struct Oracle {
+        prediction: Vec<f64>,
+        tolerance: Vec<f64>,
+    }
+
+    fn oracle(mixture: &GaussianMixture, m: usize, x: &[f64]) -> Oracle {
         let d = mixture.dim();
         let o = d - m;
         let k_count = mixture.n_components();
         let mut log_terms = Vec::new();
         let mut outputs = Vec::new();
+        // Per component: condition number bound, and the magnitudes the rounding scales with.
+        let mut conditions = Vec::new();
+        let mut term_sizes = Vec::new();
+        let mut log_term_sizes = Vec::new();
         for k in 0..k_count {
             let cov = mixture.covariance(k);
             let mean = mixture.mean(k);
             let sxx = Mat::from_fn(m, m, |i, j| cov[i * d + j]);
-            let lu = sxx.partial_piv_lu();
-            let inv = lu.inverse();
+            let inv = sxx.partial_piv_lu().inverse();
             let det = sxx.determinant();
             let diff = Mat::from_fn(m, 1, |i, _| x[i] - mean[i]);
             let quad = (diff.transpose() * &inv * &diff)[(0, 0)];
-            log_terms.push(
-                mixture.weights()[k].ln()
-                    - 0.5 * quad
-                    - 0.5 * det.ln()
-                    - 0.5 * m as f64 * (2.0 * std::f64::consts::PI).ln(),
-            );
+            let log_normaliser =
+                0.5 * det.ln() + 0.5 * m as f64 * (2.0 * std::f64::consts::PI).ln();
+            log_terms.push(mixture.weights()[k].ln() - 0.5 * quad - log_normaliser);
             let syx = Mat::from_fn(o, m, |i, j| cov[(m + i) * d + j]);
             let a = &syx * &inv;
             let y = Mat::from_fn(o, 1, |i, _| mean[m + i]) + &a * &diff;
             outputs.push((0..o).map(|i| y[(i, 0)]).collect::<Vec<_>>());
+            // ||S||_F ||S^-1||_F bounds the 2-norm condition number of S_xx from above.
+            conditions.push(frobenius(&sxx) * frobenius(&inv));
+            // What `b = m_y - A m_x` and `A x` sum, per output: |m_y| + |A| (|x| + |m_x|).
+            let reach = norm(x) + norm(&mean[..m]);
+            term_sizes.push(
+                (0..o)
+                    .map(|r| mean[m + r].abs() + frobenius(&a) * reach)
+                    .collect::<Vec<_>>(),
+            );
+            // What the log-density sums: the quadratic form, ln det and the constants.
+            log_term_sizes.push(1.0 + quad + log_normaliser.abs());
         }
         let max = log_terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let total: f64 = log_terms.iter().map(|l| (l - max).exp()).sum();
+        let h: Vec<f64> = log_terms.iter().map(|l| (l - max).exp() / total).collect();
+        // Errors from a solve, a factorisation and d-term sums: gamma_d-style bounds
+        // c d eps, with c = 32 covering the bounds' constants.
+        let unit = 32.0 * d as f64 * f64::EPSILON;
+        // A log-density error dl_k moves h_k by h_k (dl_k - sum_j h_j dl_j).
+        let log_error: Vec<f64> = (0..k_count)
+            .map(|k| unit * conditions[k] * log_term_sizes[k])
+            .collect();
+        let mean_log_error: f64 = (0..k_count)
+            .filter(|&k| h[k] > 0.0)
+            .map(|k| h[k] * log_error[k])
+            .sum();
         let mut prediction = vec![0.0; o];
-        for k in 0..k_count {
-            let h = (log_terms[k] - max).exp() / total;
-            for i in 0..o {
-                prediction[i] += h * outputs[k][i];
+        let mut tolerance = vec![0.0; o];
+        for k in (0..k_count).filter(|&k| h[k] > 0.0) {
+            for r in 0..o {
+                prediction[r] += h[k] * outputs[k][r];
+                tolerance[r] += h[k] * unit * conditions[k] * term_sizes[k][r]
+                    + h[k] * outputs[k][r].abs() * (log_error[k] + mean_log_error)
+                    // The GMR skips terms below e^-40 of the largest (NEGLIGIBLE_LOG_RATIO).
+                    + 2.0 * (-40f64).exp() * outputs[k][r].abs();
             }
         }
-        prediction
+        Oracle {
+            prediction,
+            tolerance,
+        }
     }
 
-    fn close(a: f64, b: f64, rel: f64) -> bool {
-        (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-300)
+    /// Asserts that the GMR at `x` matches the oracle within the oracle's error bound.
+    fn check_against_oracle(mixture: &GaussianMixture, m: usize, x: &[f64]) -> Result<(), String> {
+        let gmr = mixture.regression(m).map_err(|e| e.to_string())?;
+        let mut scratch = gmr.scratch();
+        let mut out = vec![0.0; gmr.output_dim()];
+        gmr.predict(x, &mut out, &mut scratch);
+        let expected = oracle(mixture, m, x);
+        let rows = out
+            .iter()
+            .zip(&expected.prediction)
+            .zip(&expected.tolerance);
+        for (r, ((a, b), tol)) in rows.enumerate() {
+            // Written so that a NaN fails.
+            let within = (a - b).abs() <= *tol;
+            if !within {
+                return Err(format!(
+                    "output {r}: gmr {a} vs oracle {b}, tolerance {tol:e}"
+                ));
+            }
+        }
+        let h_sum: f64 = scratch.responsibilities().iter().sum();
+        // K values each rounded once when scaled by 1 / sum, then summed: K eps each way.
+        let h_tol = 4.0 * gmr.n_components() as f64 * f64::EPSILON;
+        let within = (h_sum - 1.0).abs() <= h_tol;
+        if !within {
+            return Err(format!("responsibilities sum to {h_sum}"));
+        }
+        Ok(())
     }
 
     #[test]
@@ -626,7 +707,8 @@ mod tests {
         let gmr = mixture.regression(1).unwrap();
         assert_eq!(gmr.slope(0), &[-2.0]);
         assert_eq!(gmr.offset(0), &[0.0]);
-        assert!((gmr.conditional_covariance(0)[0] - 0.5).abs() < 1e-12);
+        // 4.5 - (-2)(-2): two rounded operations on terms of size 4.5.
+        assert!((gmr.conditional_covariance(0)[0] - 0.5).abs() <= 4.0 * 4.5 * f64::EPSILON);
     }
 
     #[test]
@@ -662,7 +744,14 @@ mod tests {
         let mut scratch = gmr.scratch();
         let (mut mean, mut cov) = ([0.0], [0.0]);
         gmr.predict_with_covariance(&[1.0, 2.0], &mut mean, &mut cov, &mut scratch);
-        assert!(close(cov[0], gmr.conditional_covariance(0)[0], 1e-12));
+        let conditional = gmr.conditional_covariance(0)[0];
+        // `C + y^2 - y^2`: the error scales with the terms summed, C and y^2.
+        let tol = 8.0 * f64::EPSILON * (conditional.abs() + mean[0] * mean[0]);
+        assert!(
+            (cov[0] - conditional).abs() <= tol,
+            "{} vs {conditional}",
+            cov[0]
+        );
     }
 
     #[test]
@@ -672,7 +761,8 @@ mod tests {
         let gmr = mixture.regression(1).unwrap();
         let mut out = [0.0; 2];
         assert!(gmr.predict_batch(&[1.0, 2.0], &mut out).is_ok());
-        assert!((out[1] - 1.0).abs() < 1e-12);
+        // 0.5 / 1 * 2: one rounding on a value of size 1.
+        assert!((out[1] - 1.0).abs() <= 2.0 * f64::EPSILON);
         assert!(matches!(
             gmr.predict_batch(&[1.0, 2.0, 3.0], &mut out),
             Err(GmmError::LengthMismatch {
@@ -686,19 +776,50 @@ mod tests {
         ));
     }
 
-    fn mixture_strategy() -> impl Strategy<Value = (usize, usize, GaussianMixture)> {
-        (
-            1usize..=3,
-            1usize..=3,
-            1usize..=6,
-            prop_oneof![Just(1e-3), Just(1.0), Just(1e3)],
+    /// Issue 15: an output of about 2.8 that is the difference of terms of about 1e3
+    /// (`b = m_y - A m_x` against `A x`). A tolerance relative to the output failed here at
+    /// random; relative to the terms summed it is a property of the computation.
+    #[test]
+    fn cancelling_prediction_matches_the_oracle() {
+        let mixture = GaussianMixture::new(
+            3,
+            vec![1.0],
+            vec![1818.1, -581.65, -1239.2],
+            vec![
+                460648.9, -658901.9, -488909.0, //
+                -658901.9, 1310776.9, 888060.8, //
+                -488909.0, 888060.8, 1014848.9,
+            ],
         )
+        .unwrap();
+        let x = [-1.578 * 1818.1, -0.639 * 1818.1];
+        check_against_oracle(&mixture, 2, &x).unwrap();
+        // The case does cancel: the output is far smaller than the terms it is made of.
+        let gmr = mixture.regression(2).unwrap();
+        let mut out = [0.0];
+        gmr.predict(&x, &mut out, &mut gmr.scratch());
+        let terms = gmr.offset(0)[0].abs() + gmr.slope(0)[0].abs() * x[0].abs();
+        assert!(
+            out[0].abs() < 1e-2 * terms,
+            "{} against terms of {terms}",
+            out[0]
+        );
+    }
+
+    /// Scales from tiny to huge.
+    fn scale() -> impl Strategy<Value = f64> {
+        prop_oneof![Just(1e-6), Just(1e-3), Just(1.0), Just(1e3), Just(1e6)]
+    }
+
+    fn mixture_strategy() -> impl Strategy<Value = (usize, usize, GaussianMixture)> {
+        (1usize..=3, 1usize..=3, 1usize..=6, scale())
             .prop_flat_map(|(m, o, k, scale)| {
                 let d = m + o;
                 (
                     Just((m, d, scale)),
-                    prop::collection::vec(0.05f64..1.0, k),
-                    prop::collection::vec(-3.0f64..3.0, k * d),
+                    // Exact zeros and ties among the weights and means.
+                    prop::collection::vec(prop_oneof![Just(0.0), Just(0.5), 0.05f64..1.0], k),
+                    prop::collection::vec(prop_oneof![Just(0.0), Just(1.0), -3.0f64..3.0], k * d),
                     prop::collection::vec(-1.0f64..1.0, k * d * d),
                 )
             })
@@ -706,26 +827,19 @@ mod tests {
     }
 
     proptest! {
+        // ProptestConfig::default() honours PROPTEST_CASES.
+        #![proptest_config(ProptestConfig::default())]
+
         #[test]
         fn prediction_equals_dense_oracle(
             (m, _d, mixture) in mixture_strategy(),
-            raw_x in prop::collection::vec(-4.0f64..4.0, 3),
+            raw_x in prop::collection::vec(prop_oneof![Just(0.0), -4.0f64..4.0], 3),
         ) {
-            let gmr = mixture.regression(m).unwrap();
             let scale = mixture.means().iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-3);
             let x: Vec<f64> = raw_x[..m].iter().map(|v| v * scale).collect();
-            let mut scratch = gmr.scratch();
-            let mut out = vec![0.0; gmr.output_dim()];
-            gmr.predict(&x, &mut out, &mut scratch);
-            let expected = oracle(&mixture, m, &x);
-            let magnitude = expected.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            for (a, b) in out.iter().zip(&expected) {
-                // Relative to the output's magnitude: components of one vector can cancel.
-                prop_assert!((a - b).abs() <= 1e-12 * magnitude.max(1e-300),
-                    "gmr {a} vs oracle {b}");
+            if let Err(message) = check_against_oracle(&mixture, m, &x) {
+                return Err(TestCaseError::fail(message));
             }
-            let h_sum: f64 = scratch.responsibilities().iter().sum();
-            prop_assert!((h_sum - 1.0).abs() < 1e-12);
         }
 
         #[test]

@@ -57,7 +57,8 @@ fn point(d: usize) -> impl Strategy<Value = Vec<f64>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(512))]
+    // ProptestConfig::default() honours PROPTEST_CASES.
+    #![proptest_config(ProptestConfig::default())]
 
     #[test]
     fn responsibilities_are_a_probability_vector(
@@ -66,7 +67,9 @@ proptest! {
         let mut h = vec![f64::NAN; model.n_components()];
         model.responsibilities(&x, &mut h);
         let sum: f64 = h.iter().sum();
-        prop_assert!((sum - 1.0).abs() <= 1e-12, "sum {sum} for {h:?}");
+        // K values each rounded once when scaled by 1 / total, then summed: K eps each way.
+        let tol = 4.0 * model.n_components() as f64 * f64::EPSILON;
+        prop_assert!((sum - 1.0).abs() <= tol, "sum {sum} for {h:?}");
         for (k, v) in h.iter().enumerate() {
             prop_assert!(v.is_finite() && (0.0..=1.0).contains(v), "h[{k}] = {v}");
             if model.weights()[k] == 0.0 {
@@ -96,7 +99,7 @@ fn sample_value() -> impl Strategy<Value = f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(ProptestConfig::default())]
 
     #[test]
     fn em_never_panics_or_returns_nan(
@@ -116,7 +119,8 @@ proptest! {
             prop_assert!(report.lower_bound_history.iter().all(|v| v.is_finite()));
             prop_assert!(report.iterations >= 1 && report.iterations <= 100);
             let sum: f64 = model.weights().iter().sum();
-            prop_assert!((sum - 1.0).abs() < 1e-12);
+            // K weights each rounded once when normalised, then summed: K eps each way.
+            prop_assert!((sum - 1.0).abs() <= 4.0 * k as f64 * f64::EPSILON, "sum {sum}");
             prop_assert!(model.means().iter().chain(model.covariances()).all(|v| v.is_finite()));
         }
         // Every error is a typed `GmmError` by construction; reaching here means no panic.
