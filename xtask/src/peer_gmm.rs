@@ -187,7 +187,9 @@ pub fn run(args: &Args) -> Result<(), PeerError> {
         .map(|i| args.seed.wrapping_add(i))
         .collect();
     let template = |seed: u64| {
+        // scikit-learn's exact semantics: no standardisation, reg_covar in data units.
         EmConfig::builder(1)
+            .standardise(false)
             .tol(1e-3)
             .reg_covar(1e-6)
             .max_iter(100)

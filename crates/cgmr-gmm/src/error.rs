@@ -12,6 +12,22 @@ pub enum GmmError {
     /// A mixture needs at least one component.
     #[error("the number of components must be at least 1")]
     NoComponents,
+    /// The dimension exceeds [`crate::MAX_DIM`].
+    #[error("dimension {dim} exceeds the supported maximum of {max}")]
+    TooManyDimensions {
+        /// The dimension given.
+        dim: usize,
+        /// The cap, [`crate::MAX_DIM`].
+        max: usize,
+    },
+    /// The number of components exceeds [`crate::MAX_COMPONENTS`].
+    #[error("{components} components exceed the supported maximum of {max}")]
+    TooManyComponents {
+        /// The number of components given.
+        components: usize,
+        /// The cap, [`crate::MAX_COMPONENTS`].
+        max: usize,
+    },
     /// A slice or vector has the wrong length.
     #[error("{what} has length {actual}, expected {expected}")]
     LengthMismatch {
@@ -50,6 +66,16 @@ pub enum GmmError {
         /// The component.
         component: usize,
     },
+    /// A quantity derived from valid parameters (a regression slope or offset, a conditional
+    /// covariance, a log-normaliser) is not finite: the parameters' scale overflows double
+    /// precision.
+    #[error("the {quantity} of component {component} is not finite; rescale the data")]
+    NonFiniteDerived {
+        /// The component.
+        component: usize,
+        /// Which quantity, e.g. `"regression offset"`.
+        quantity: &'static str,
+    },
     /// A covariance matrix is not positive definite: its Cholesky factorisation failed.
     #[error("covariance of component {component} is not positive definite")]
     SingularCovariance {
@@ -75,6 +101,25 @@ pub enum GmmError {
         /// Number of components asked for.
         components: usize,
     },
+    /// Standardisation needs every dimension of the data to vary.
+    #[error(
+        "dimension {dimension} of the data is constant, so it cannot be standardised; drop it or fit without standardisation"
+    )]
+    ZeroVariance {
+        /// The constant dimension.
+        dimension: usize,
+    },
+    /// A per-dimension affine map has a scale that is zero or not finite, or an offset that
+    /// is not finite.
+    #[error("the affine map's {what} of dimension {dimension} is {value}")]
+    InvalidAffineMap {
+        /// `"scale"` or `"offset"`.
+        what: &'static str,
+        /// The dimension.
+        dimension: usize,
+        /// The value given.
+        value: f64,
+    },
     /// A configuration value is out of its range (see the builder's documentation).
     #[error("invalid configuration: {parameter} = {value}")]
     InvalidConfig {
@@ -91,6 +136,10 @@ pub enum GmmError {
         /// Number of samples in the data.
         samples: usize,
     },
+    /// The demonstration lengths of a time-segment initialisation add up to more than
+    /// `usize::MAX`.
+    #[error("the demonstration lengths add up to more than {max} samples", max = usize::MAX)]
+    SegmentLengthsOverflow,
     /// A demonstration is too short to be cut into one segment per component.
     #[error(
         "demonstration {demonstration} has {length} samples, fewer than the {components} components"
@@ -184,10 +233,11 @@ pub enum GmmError {
         /// The encoder's message.
         message: String,
     },
-    /// The model payload is corrupt or fails validation.
+    /// The model payload is corrupt: the decoder could not read it. (Parameters that decode
+    /// but fail validation keep their own variant.)
     #[error("cannot decode the model: {message}")]
     Decode {
-        /// The decoder's message (including the validation error, if that is what failed).
+        /// The decoder's message.
         message: String,
     },
     /// Reading or writing a model file failed.

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::GmmError;
 use crate::linalg;
-use crate::mixture::{GaussianMixture, normalise_log_weights};
+use crate::mixture::{GaussianMixture, MixtureParameters, normalise_log_weights};
 
 /// Gaussian mixture regression from the first `m` dimensions of a joint mixture (input,
 /// e.g. position) to the remaining `o = d - m` (output, e.g. velocity).
@@ -20,8 +20,8 @@ use crate::mixture::{GaussianMixture, normalise_log_weights};
 ///
 /// Responsibilities are computed in log space, so predictions stay finite arbitrarily far
 /// from the data (errata E4): there the nearest component in Mahalanobis terms takes over.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "GmrParameters", into = "GmrParameters")]
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(into = "GmrParameters")]
 pub struct Gmr {
     mixture: GaussianMixture,
     input_dim: usize,
@@ -46,24 +46,20 @@ pub struct Gmr {
     packed_affine2: Vec<[f64; 6]>,
 }
 
-/// The serialised form: the joint mixture and the split; everything else is rebuilt.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-struct GmrParameters {
-    mixture: GaussianMixture,
-    input_dim: usize,
-}
-
-impl TryFrom<GmrParameters> for Gmr {
-    type Error = GmmError;
-    fn try_from(p: GmrParameters) -> Result<Self, GmmError> {
-        Gmr::new(p.mixture, p.input_dim)
-    }
+/// The parameters of a [`Gmr`], unvalidated: its serialised form (the joint mixture and
+/// the split; everything else is rebuilt). Validate with [`Gmr::from_parameters`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GmrParameters {
+    /// The joint mixture's parameters.
+    pub mixture: MixtureParameters,
+    /// Input dimension `m`.
+    pub input_dim: usize,
 }
 
 impl From<Gmr> for GmrParameters {
     fn from(g: Gmr) -> Self {
         GmrParameters {
-            mixture: g.mixture,
+            mixture: g.mixture.into(),
             input_dim: g.input_dim,
         }
     }
@@ -94,9 +90,13 @@ impl GmrScratch {
 impl Gmr {
     /// Conditions `mixture` on its first `input_dim` dimensions.
     ///
+    /// Every derived quantity (slopes `A^k`, offsets `b^k`, conditional covariances, input
+    /// log-normalisers) is checked to be finite.
+    ///
     /// # Errors
     /// [`GmmError::InvalidInputDimension`] unless `0 < input_dim < mixture.dim()`;
-    /// [`GmmError::SingularCovariance`] if an input block cannot be factorised.
+    /// [`GmmError::SingularCovariance`] if an input block cannot be factorised;
+    /// [`GmmError::NonFiniteDerived`] if a derived quantity overflows.
     pub fn new(mixture: GaussianMixture, input_dim: usize) -> Result<Self, GmmError> {
         let d = mixture.dim();
         if input_dim == 0 || input_dim >= d {
@@ -127,8 +127,14 @@ impl Gmr {
             linalg::invert_lower(&factor, m, precision);
             let log_normaliser =
                 -0.5 * (m as f64 * log_two_pi + linalg::log_det_from_cholesky(&factor, m));
-            if !log_normaliser.is_finite() || precision.iter().any(|v| !v.is_finite()) {
+            if precision.iter().any(|v| !v.is_finite()) {
                 return Err(singular);
+            }
+            if !log_normaliser.is_finite() {
+                return Err(GmmError::NonFiniteDerived {
+                    component: k,
+                    quantity: "input log-normaliser",
+                });
             }
             input_log_normalisers.push(log_normaliser);
             input_means.extend_from_slice(&mean[..m]);
@@ -144,12 +150,20 @@ impl Gmr {
                     slope[r * m + c] = slope_t[(c, r)];
                 }
             }
+            let non_finite = |quantity| GmmError::NonFiniteDerived {
+                component: k,
+                quantity,
+            };
             if slope.iter().any(|v| !v.is_finite()) {
-                return Err(GmmError::SingularCovariance { component: k });
+                return Err(non_finite("regression slope"));
             }
             for r in 0..o {
                 let ax: f64 = (0..m).map(|c| slope[r * m + c] * mean[c]).sum();
-                offsets.push(mean[m + r] - ax);
+                let offset = mean[m + r] - ax;
+                if !offset.is_finite() {
+                    return Err(non_finite("regression offset"));
+                }
+                offsets.push(offset);
             }
             let conditional = &mut conditional_covariances[k * o * o..(k + 1) * o * o];
             for r in 0..o {
@@ -165,6 +179,9 @@ impl Gmr {
                     conditional[r * o + c] = mid;
                     conditional[c * o + r] = mid;
                 }
+            }
+            if conditional.iter().any(|v| !v.is_finite()) {
+                return Err(non_finite("conditional covariance"));
             }
         }
         let log_weights: Vec<f64> = mixture.weights().iter().map(|w| w.ln()).collect();
@@ -213,6 +230,21 @@ impl Gmr {
             offsets,
             conditional_covariances,
         })
+    }
+
+    /// Validates decoded parameters: the mixture, then the conditioning ([`Gmr::new`]).
+    ///
+    /// # Errors
+    /// As [`GaussianMixture::new`], then as [`Gmr::new`].
+    pub fn from_parameters(parameters: GmrParameters) -> Result<Self, GmmError> {
+        let mixture = GaussianMixture::from_parameters(parameters.mixture)?;
+        Gmr::new(mixture, parameters.input_dim)
+    }
+
+    /// A copy of the parameters (what is serialised); `from_parameters` on it gives this
+    /// regression back exactly.
+    pub fn to_parameters(&self) -> GmrParameters {
+        self.clone().into()
     }
 
     /// The joint mixture this regression conditions.
@@ -712,6 +744,31 @@ mod tests {
     }
 
     #[test]
+    fn non_finite_derived_quantities_are_rejected() {
+        // Issue 11 item 4: valid parameters whose offset b = m_y - A m_x overflows.
+        let mixture =
+            GaussianMixture::new(2, vec![1.0], vec![1e308, 0.0], vec![1.0, 2.0, 2.0, 5.0]).unwrap();
+        assert!(matches!(
+            mixture.regression(1),
+            Err(GmmError::NonFiniteDerived {
+                component: 0,
+                quantity: "regression offset"
+            })
+        ));
+        // Loading the same parameters gives the same typed error.
+        let raw = GmrParameters {
+            mixture: mixture.to_parameters(),
+            input_dim: 1,
+        };
+        assert!(matches!(
+            Gmr::from_parameters(raw),
+            Err(GmmError::NonFiniteDerived { .. })
+        ));
+        // (A slope that overflows already overflows the mixture's own inverse factor, so the
+        // mixture is refused first: see `SingularCovariance`.)
+    }
+
+    #[test]
     fn rejects_bad_split() {
         let mixture =
             GaussianMixture::new(2, vec![1.0], vec![0.0; 2], vec![1.0, 0.0, 0.0, 1.0]).unwrap();
@@ -866,8 +923,9 @@ mod tests {
         let mixture = mixture_from(4, &[0.2, 0.8], &[0.1; 8], &[0.3; 32], 1.0);
         let gmr = mixture.regression(2).unwrap();
         let bytes = bincode::serde::encode_to_vec(&gmr, bincode::config::standard()).unwrap();
-        let (back, _): (Gmr, usize) =
+        let (raw, _): (GmrParameters, usize) =
             bincode::serde::decode_from_slice(&bytes, bincode::config::standard()).unwrap();
-        assert_eq!(back, gmr);
+        assert_eq!(raw, gmr.to_parameters());
+        assert_eq!(Gmr::from_parameters(raw).unwrap(), gmr);
     }
 }

@@ -11,20 +11,28 @@
 //!
 //! Decoding never trusts the data: sizes above [`SIZE_LIMIT`] are refused before reading,
 //! the header is checked field by field, bincode runs with the same byte limit (so a forged
-//! length prefix cannot make it allocate more), bytes left after the payload are an error,
-//! and model types revalidate their parameters when deserialised (a NaN or an indefinite
-//! covariance written into a file comes back as [`GmmError::Decode`] naming the problem).
+//! length prefix cannot make it allocate more), and bytes left after the payload are an
+//! error.
 //!
-//! Other crates store their own models through the same functions with their own kind tag,
-//! e.g. `ModelKind(*b"CGMR")`.
+//! Validation is a separate, explicit step with its own typed errors: the payload is a
+//! plain parameter struct (e.g. [`MixtureParameters`](crate::MixtureParameters)), decoded
+//! as is, then checked by the model's own constructor. A type stored in model files
+//! implements [`ModelFile`] (its kind tag, its parameter struct, its error type and the two
+//! conversions) and gets [`encode_model`], [`decode_model`], [`save_model`] and
+//! [`load_model`]; a NaN or an indefinite covariance written into a file then comes back as
+//! the same error the constructor gives, not as a decoder message. Other crates store their
+//! own models the same way with their own kind tag and error type (which must be able to
+//! hold a [`GmmError`] for the container's failures), e.g. `ModelKind(*b"CGMR")`.
+//! [`to_bytes`], [`from_bytes`], [`save`] and [`load`] are the container alone, for any
+//! serde type.
 //!
 //! ```
 //! use cgmr_gmm::GaussianMixture;
-//! use cgmr_gmm::io::{self, ModelKind};
+//! use cgmr_gmm::io;
 //!
 //! let model = GaussianMixture::new(1, vec![1.0], vec![0.5], vec![2.0])?;
-//! let bytes = io::to_bytes(&model, ModelKind::MIXTURE)?;
-//! let back: GaussianMixture = io::from_bytes(&bytes, ModelKind::MIXTURE)?;
+//! let bytes = io::encode_model(&model)?;
+//! let back: GaussianMixture = io::decode_model(&bytes)?;
 //! assert_eq!(back, model);
 //! # Ok::<(), cgmr_gmm::GmmError>(())
 //! ```
@@ -36,7 +44,7 @@ use std::path::Path;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-use crate::{GaussianMixture, GmmError};
+use crate::{GaussianMixture, GmmError, MixtureParameters};
 
 /// The first eight bytes of every model file.
 pub const MAGIC: [u8; 8] = *b"CGMRMODL";
@@ -98,12 +106,13 @@ pub fn to_bytes<T: Serialize>(value: &T, kind: ModelKind) -> Result<Vec<u8>, Gmm
     Ok(bytes)
 }
 
-/// Decodes a model of the given `kind` written by [`to_bytes`].
+/// Decodes a value of the given `kind` written by [`to_bytes`], as is: for a model, decode
+/// its parameter struct and validate it (or use [`decode_model`]).
 ///
 /// # Errors
 /// [`GmmError::TooLarge`], [`GmmError::BadMagic`], [`GmmError::Truncated`] (shorter than the
 /// header), [`GmmError::UnsupportedVersion`], [`GmmError::WrongKind`], [`GmmError::Decode`]
-/// (corrupt payload, or parameters that fail validation), [`GmmError::TrailingBytes`].
+/// (corrupt payload), [`GmmError::TrailingBytes`].
 pub fn from_bytes<T: DeserializeOwned>(bytes: &[u8], kind: ModelKind) -> Result<T, GmmError> {
     if bytes.len() > SIZE_LIMIT {
         return Err(GmmError::TooLarge {
@@ -165,64 +174,163 @@ pub fn save<T: Serialize>(
     })
 }
 
-/// Reads a model of the given `kind` from the file at `path`; never reads more than
-/// [`SIZE_LIMIT`] + 1 bytes.
+/// Reads a value of the given `kind` from the file at `path`, as is (see [`from_bytes`]).
 ///
 /// # Errors
-/// Those of [`from_bytes`]; [`GmmError::Io`] if the file cannot be read.
+/// Those of [`read_file`] and [`from_bytes`].
 pub fn load<T: DeserializeOwned>(path: impl AsRef<Path>, kind: ModelKind) -> Result<T, GmmError> {
+    from_bytes(&read_file(path)?, kind)
+}
+
+/// The bytes of the file at `path`, if it holds at most [`SIZE_LIMIT`] bytes; never reads
+/// or allocates more than `SIZE_LIMIT + 1` bytes, also for a pipe or a file that grows
+/// while it is read.
+///
+/// # Errors
+/// [`GmmError::Io`] if the file cannot be read; [`GmmError::TooLarge`].
+pub fn read_file(path: impl AsRef<Path>) -> Result<Vec<u8>, GmmError> {
     let path = path.as_ref();
     let io_error = |source| GmmError::Io {
         path: path.to_path_buf(),
         source,
     };
+    let too_large = |size: u64| GmmError::TooLarge {
+        size,
+        limit: SIZE_LIMIT as u64,
+    };
     let file = std::fs::File::open(path).map_err(io_error)?;
     let size = file.metadata().map_err(io_error)?.len();
     if size > SIZE_LIMIT as u64 {
-        return Err(GmmError::TooLarge {
-            size,
-            limit: SIZE_LIMIT as u64,
-        });
+        return Err(too_large(size));
     }
-    let mut bytes = Vec::new();
-    // The file may grow after the size check: read one byte past the limit at most.
-    file.take(SIZE_LIMIT as u64 + 1)
-        .read_to_end(&mut bytes)
-        .map_err(io_error)?;
-    from_bytes(&bytes, kind)
+    // One byte past the limit at most tells a file that grew from one at the limit.
+    let cap = SIZE_LIMIT + 1;
+    let mut reader = file.take(cap as u64);
+    // A pipe reports size 0: start small and grow by doubling, never past `cap`.
+    let mut bytes: Vec<u8> = Vec::new();
+    bytes.reserve_exact((size as usize).clamp(4096, cap));
+    loop {
+        if bytes.len() == bytes.capacity() {
+            let grown = (2 * bytes.capacity()).min(cap);
+            if grown == bytes.len() {
+                break;
+            }
+            bytes.reserve_exact(grown - bytes.len());
+        }
+        let start = bytes.len();
+        let end = bytes.capacity();
+        bytes.resize(end, 0);
+        match reader.read(&mut bytes[start..end]) {
+            Ok(0) => {
+                bytes.truncate(start);
+                break;
+            }
+            Ok(read) => bytes.truncate(start + read),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => bytes.truncate(start),
+            Err(e) => return Err(io_error(e)),
+        }
+    }
+    if bytes.len() > SIZE_LIMIT {
+        return Err(too_large(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
+
+/// A model stored in model files: a kind tag, a plain parameter struct that is what the file
+/// holds, and an explicit validation with the model's own error type.
+pub trait ModelFile: Sized {
+    /// The kind tag written into the header and checked when reading.
+    const KIND: ModelKind;
+    /// The serialised form: plain parameters, decoded without validation.
+    type Parameters: Serialize + DeserializeOwned;
+    /// What validation fails with; it also carries the container's [`GmmError`]s.
+    type Error: From<GmmError>;
+    /// The parameters to store.
+    fn to_parameters(&self) -> Self::Parameters;
+    /// Validates decoded parameters.
+    ///
+    /// # Errors
+    /// Whatever the model's validation finds.
+    fn from_parameters(parameters: Self::Parameters) -> Result<Self, Self::Error>;
+}
+
+/// Encodes `model` (its parameters, under its kind tag).
+///
+/// # Errors
+/// As [`to_bytes`].
+pub fn encode_model<M: ModelFile>(model: &M) -> Result<Vec<u8>, GmmError> {
+    to_bytes(&model.to_parameters(), M::KIND)
+}
+
+/// Decodes a model's parameters, then validates them.
+///
+/// # Errors
+/// The container's errors (as [`from_bytes`]), converted into `M::Error`, then those of
+/// [`ModelFile::from_parameters`].
+pub fn decode_model<M: ModelFile>(bytes: &[u8]) -> Result<M, M::Error> {
+    M::from_parameters(from_bytes(bytes, M::KIND)?)
+}
+
+/// Writes `model` to a model file.
+///
+/// # Errors
+/// As [`save`].
+pub fn save_model<M: ModelFile>(path: impl AsRef<Path>, model: &M) -> Result<(), GmmError> {
+    save(path, &model.to_parameters(), M::KIND)
+}
+
+/// Reads a model file, then validates its parameters.
+///
+/// # Errors
+/// As [`read_file`] and [`decode_model`].
+pub fn load_model<M: ModelFile>(path: impl AsRef<Path>) -> Result<M, M::Error> {
+    decode_model(&read_file(path)?)
+}
+
+impl ModelFile for GaussianMixture {
+    const KIND: ModelKind = ModelKind::MIXTURE;
+    type Parameters = MixtureParameters;
+    type Error = GmmError;
+    fn to_parameters(&self) -> MixtureParameters {
+        GaussianMixture::to_parameters(self)
+    }
+    fn from_parameters(parameters: MixtureParameters) -> Result<Self, GmmError> {
+        GaussianMixture::from_parameters(parameters)
+    }
 }
 
 impl GaussianMixture {
     /// This mixture as a model file's bytes ([`ModelKind::MIXTURE`]).
     ///
     /// # Errors
-    /// See [`to_bytes`].
+    /// See [`encode_model`].
     pub fn to_bytes(&self) -> Result<Vec<u8>, GmmError> {
-        to_bytes(self, ModelKind::MIXTURE)
+        encode_model(self)
     }
 
     /// A mixture from a model file's bytes, revalidated.
     ///
     /// # Errors
-    /// See [`from_bytes`].
+    /// See [`decode_model`]: the container's errors, or the validation error of
+    /// [`GaussianMixture::new`] itself.
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, GmmError> {
-        from_bytes(bytes, ModelKind::MIXTURE)
+        decode_model(bytes)
     }
 
     /// Writes this mixture to a model file.
     ///
     /// # Errors
-    /// See [`save`].
+    /// See [`save_model`].
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), GmmError> {
-        save(path, self, ModelKind::MIXTURE)
+        save_model(path, self)
     }
 
     /// Reads a mixture from a model file.
     ///
     /// # Errors
-    /// See [`load`].
+    /// See [`load_model`].
     pub fn load(path: impl AsRef<Path>) -> Result<Self, GmmError> {
-        load(path, ModelKind::MIXTURE)
+        load_model(path)
     }
 }
 

@@ -38,7 +38,10 @@ mod select;
 
 pub use em::{EmConfig, EmConfigBuilder, FitReport, Init, MAX_RESEEDS_PER_COMPONENT};
 pub use error::GmmError;
-pub use gmr::{Gmr, GmrScratch};
+pub use gmr::{Gmr, GmrParameters, GmrScratch};
 pub use io::ModelKind;
-pub use mixture::GaussianMixture;
-pub use select::{ComponentScore, Criterion, ModelSelection, select_components};
+pub use mixture::{GaussianMixture, MAX_COMPONENTS, MAX_DIM, MixtureParameters};
+pub use select::{
+    ComponentScore, Criterion, ModelSelection, SelectionConfig, SelectionConfigBuilder,
+    select_components,
+};

@@ -6,10 +6,39 @@ use crate::GmmError;
 use crate::gmr::Gmr;
 use crate::linalg;
 
+/// The largest dimension `d` a mixture may have.
+///
+/// Validation factorises every `d x d` covariance (`O(K d^3)`), and a model file of the
+/// size limit could otherwise make loading take many seconds (`d = 2800` took 12-19 s).
+/// 64 leaves room for real robots: joint positions and velocities of a 32-joint humanoid,
+/// or a 7-joint arm's (14), or a 6-D pose and its twist (12); at the cap the worst
+/// admissible file validates in well under a second.
+pub const MAX_DIM: usize = 64;
+
+/// The largest number of components `K` a mixture may have.
+///
+/// Model selection for motion learning sweeps `K` up to a few dozen (15 for LASA), and every
+/// GMR evaluation costs `O(K)`: beyond 1024 components a controller tick could no longer be
+/// cheap, while the cap bounds what a model file can make the loader compute and allocate.
+pub const MAX_COMPONENTS: usize = 1024;
+
+// Sizes derived from the caps (`K d^2` values) cannot overflow.
+const _: () = assert!(MAX_COMPONENTS * MAX_DIM * MAX_DIM < (isize::MAX as usize) / 8);
+
 /// Relative tolerance for the symmetry check of a covariance matrix.
 const SYMMETRY_TOLERANCE: f64 = 1e-9;
-/// Tolerance on `sum of weights - 1` before the weights are renormalised exactly.
+/// Largest `|sum of weights - 1|` that is renormalised; beyond it the weights are rejected.
 const WEIGHT_SUM_TOLERANCE: f64 = 1e-6;
+
+/// Largest `|sum of weights - 1|` of `k` weights that are taken exactly as given.
+///
+/// Weights normalised in floating point (`w_i = v_i / S`, each rounded) sum to 1 within
+/// `k eps / 2`, and the naive sum that checks them adds at most `(k - 1) eps`: `4 k eps` is
+/// twice that bound. Keeping such weights bit for bit is what makes save/load, and
+/// rebuilding a mixture from its own parameters, exact.
+fn exact_weight_sum_tolerance(k: usize) -> f64 {
+    4.0 * k as f64 * f64::EPSILON
+}
 
 /// A mixture of `K` Gaussians with full covariances in dimension `d`.
 ///
@@ -18,10 +47,13 @@ const WEIGHT_SUM_TOLERANCE: f64 = 1e-6;
 /// the covariance's Cholesky factor and the log-normaliser, so every density query is a
 /// triangular matrix-vector product and no factorisation.
 ///
-/// Serialised through its parameters only; deserialising revalidates them and rebuilds the
-/// cache, so a tampered model file cannot smuggle in an indefinite covariance.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "MixtureParameters", into = "MixtureParameters")]
+/// Serialised through its parameters only ([`MixtureParameters`]); there is no
+/// `Deserialize`: decode the parameters and validate them with
+/// [`GaussianMixture::from_parameters`], which keeps the cause of a failure typed (model
+/// files do this, see [`crate::io`]). Rebuilding a mixture from its own parameters gives it
+/// back bit for bit.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(into = "MixtureParameters")]
 pub struct GaussianMixture {
     dim: usize,
     weights: Vec<f64>,
@@ -34,20 +66,20 @@ pub struct GaussianMixture {
     log_normalisers: Vec<f64>,
 }
 
-/// The serialised form: parameters only.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-struct MixtureParameters {
-    dim: usize,
-    weights: Vec<f64>,
-    means: Vec<f64>,
-    covariances: Vec<f64>,
-}
-
-impl TryFrom<MixtureParameters> for GaussianMixture {
-    type Error = GmmError;
-    fn try_from(p: MixtureParameters) -> Result<Self, GmmError> {
-        GaussianMixture::new(p.dim, p.weights, p.means, p.covariances)
-    }
+/// The parameters of a [`GaussianMixture`], unvalidated: its serialised form.
+///
+/// Decode this (from a model file or any serde format), then validate it with
+/// [`GaussianMixture::from_parameters`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MixtureParameters {
+    /// Dimension `d`.
+    pub dim: usize,
+    /// Weights, `K`.
+    pub weights: Vec<f64>,
+    /// Means, `K x d` row-major.
+    pub means: Vec<f64>,
+    /// Covariances, `K x d x d` row-major.
+    pub covariances: Vec<f64>,
 }
 
 impl From<GaussianMixture> for MixtureParameters {
@@ -61,7 +93,7 @@ impl From<GaussianMixture> for MixtureParameters {
     }
 }
 
-fn check_finite(what: &'static str, values: &[f64]) -> Result<(), GmmError> {
+pub(crate) fn check_finite(what: &'static str, values: &[f64]) -> Result<(), GmmError> {
     match values.iter().position(|v| !v.is_finite()) {
         Some(index) => Err(GmmError::NonFinite { what, index }),
         None => Ok(()),
@@ -80,16 +112,44 @@ fn check_len(what: &'static str, expected: usize, actual: usize) -> Result<(), G
     }
 }
 
+/// Checks a dimension against zero and [`MAX_DIM`].
+pub(crate) fn check_dim(dim: usize) -> Result<(), GmmError> {
+    if dim == 0 {
+        return Err(GmmError::ZeroDimension);
+    }
+    if dim > MAX_DIM {
+        return Err(GmmError::TooManyDimensions { dim, max: MAX_DIM });
+    }
+    Ok(())
+}
+
+/// Checks a number of components against zero and [`MAX_COMPONENTS`].
+pub(crate) fn check_components(components: usize) -> Result<(), GmmError> {
+    if components == 0 {
+        return Err(GmmError::NoComponents);
+    }
+    if components > MAX_COMPONENTS {
+        return Err(GmmError::TooManyComponents {
+            components,
+            max: MAX_COMPONENTS,
+        });
+    }
+    Ok(())
+}
+
 impl GaussianMixture {
     /// Builds a mixture from its weights (`K`), means (`K x d`) and covariances
     /// (`K x d x d`, row-major).
     ///
-    /// Weights must be finite, non-negative and sum to 1 within `1e-6` (they are then
-    /// renormalised exactly). Covariances must be symmetric (relative tolerance `1e-9`; they
-    /// are then symmetrised exactly) and positive definite.
+    /// `d` may be at most [`MAX_DIM`] and `K` at most [`MAX_COMPONENTS`]; both are checked
+    /// before anything else. Weights must be finite, non-negative and sum to 1 within
+    /// `1e-6`: within `4 K eps` (what normalising in floating point leaves) they are kept
+    /// exactly as given, otherwise renormalised. Covariances must be symmetric (relative
+    /// tolerance `1e-9`; they are then symmetrised exactly) and positive definite.
     ///
     /// # Errors
-    /// [`GmmError::ZeroDimension`], [`GmmError::NoComponents`],
+    /// [`GmmError::ZeroDimension`], [`GmmError::TooManyDimensions`],
+    /// [`GmmError::NoComponents`], [`GmmError::TooManyComponents`],
     /// [`GmmError::LengthMismatch`], [`GmmError::NonFinite`], [`GmmError::InvalidWeight`],
     /// [`GmmError::WeightsNotNormalised`], [`GmmError::AsymmetricCovariance`],
     /// [`GmmError::SingularCovariance`].
@@ -99,13 +159,10 @@ impl GaussianMixture {
         means: Vec<f64>,
         mut covariances: Vec<f64>,
     ) -> Result<Self, GmmError> {
-        if dim == 0 {
-            return Err(GmmError::ZeroDimension);
-        }
+        check_dim(dim)?;
         let k = weights.len();
-        if k == 0 {
-            return Err(GmmError::NoComponents);
-        }
+        check_components(k)?;
+        // Bounded by the caps: no overflow.
         check_len("means", k * dim, means.len())?;
         check_len("covariances", k * dim * dim, covariances.len())?;
         check_finite("weights", &weights)?;
@@ -115,10 +172,13 @@ impl GaussianMixture {
             return Err(GmmError::InvalidWeight { component, value });
         }
         let sum: f64 = weights.iter().sum();
-        if (sum - 1.0).abs() > WEIGHT_SUM_TOLERANCE {
+        let deviation = (sum - 1.0).abs();
+        if deviation > WEIGHT_SUM_TOLERANCE {
             return Err(GmmError::WeightsNotNormalised { sum });
         }
-        weights.iter_mut().for_each(|w| *w /= sum);
+        if deviation > exact_weight_sum_tolerance(k) {
+            weights.iter_mut().for_each(|w| *w /= sum);
+        }
 
         let mut precision_cholesky = vec![0.0; k * dim * dim];
         let mut log_normalisers = vec![0.0; k];
@@ -160,6 +220,67 @@ impl GaussianMixture {
             precision_cholesky,
             log_normalisers,
         })
+    }
+
+    /// Validates decoded parameters: [`GaussianMixture::new`] on their fields.
+    ///
+    /// # Errors
+    /// As [`GaussianMixture::new`].
+    pub fn from_parameters(parameters: MixtureParameters) -> Result<Self, GmmError> {
+        let MixtureParameters {
+            dim,
+            weights,
+            means,
+            covariances,
+        } = parameters;
+        GaussianMixture::new(dim, weights, means, covariances)
+    }
+
+    /// A copy of the parameters (what is serialised); `from_parameters` on it gives this
+    /// mixture back exactly.
+    pub fn to_parameters(&self) -> MixtureParameters {
+        self.clone().into()
+    }
+
+    /// The mixture of the data mapped by `x -> scale * x + offset` per dimension: means
+    /// `scale_j m_j + offset_j`, covariances `scale_i scale_j Sigma_ij`, the same weights.
+    ///
+    /// # Errors
+    /// [`GmmError::LengthMismatch`] unless both slices have `dim()` entries;
+    /// [`GmmError::InvalidAffineMap`] for a zero or non-finite scale or a non-finite offset;
+    /// [`GmmError::NonFinite`] or [`GmmError::SingularCovariance`] if the mapped parameters
+    /// overflow or underflow double precision.
+    pub fn map_affine(&self, scale: &[f64], offset: &[f64]) -> Result<Self, GmmError> {
+        let d = self.dim;
+        check_len("scale", d, scale.len())?;
+        check_len("offset", d, offset.len())?;
+        let invalid = |what, dimension: usize, value: f64| GmmError::InvalidAffineMap {
+            what,
+            dimension,
+            value,
+        };
+        if let Some((j, &s)) = scale
+            .iter()
+            .enumerate()
+            .find(|(_, s)| !(s.is_finite() && **s != 0.0))
+        {
+            return Err(invalid("scale", j, s));
+        }
+        if let Some((j, &o)) = offset.iter().enumerate().find(|(_, o)| !o.is_finite()) {
+            return Err(invalid("offset", j, o));
+        }
+        let means = self
+            .means
+            .chunks_exact(d)
+            .flat_map(|m| (0..d).map(move |j| scale[j] * m[j] + offset[j]))
+            .collect();
+        // `(s_i s_j) Sigma_ij` is symmetric bit for bit when Sigma is.
+        let covariances = self
+            .covariances
+            .chunks_exact(d * d)
+            .flat_map(|c| (0..d * d).map(move |ij| (scale[ij / d] * scale[ij % d]) * c[ij]))
+            .collect();
+        GaussianMixture::new(d, self.weights.clone(), means, covariances)
     }
 
     /// Dimension `d` of the space the mixture lives in.

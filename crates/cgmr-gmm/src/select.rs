@@ -7,11 +7,14 @@
 //!
 //! Every `K` of the range must be fittable: a range reaching past the number of samples is
 //! rejected before any fit ([`GmmError::TooFewSamples`]) rather than silently shortened, so
-//! the scores always cover exactly the range asked for.
+//! the scores cover exactly the range asked for, unless the sweep was told to stop early
+//! ([`SelectionConfigBuilder::stop_after_rises`]; [`ModelSelection::stopped_early`] says
+//! so). [`ModelSelection::best_at_upper_bound`] says when the chosen `K` is the largest of
+//! the range, where a wider range might score better still.
 
 use std::ops::RangeInclusive;
 
-use crate::em::{Workspace, validate_data};
+use crate::em::{Prepared, Workspace, check_components_for, validate_data};
 use crate::{EmConfig, FitReport, GaussianMixture, GmmError};
 
 /// The score that picks the model.
@@ -60,8 +63,14 @@ impl ComponentScore {
 pub struct ModelSelection {
     /// The criterion that chose the model.
     pub criterion: Criterion,
-    /// One entry per `K` of the range, in increasing `K`.
+    /// The range of `K` asked for.
+    pub range: RangeInclusive<usize>,
+    /// One entry per `K` fitted, in increasing `K`: the whole range, or a prefix of it if
+    /// the sweep stopped early.
     pub scores: Vec<ComponentScore>,
+    /// Whether the sweep stopped before the end of the range because the criterion kept
+    /// rising ([`SelectionConfigBuilder::stop_after_rises`]).
+    pub stopped_early: bool,
     /// The chosen `K`.
     pub best_n_components: usize,
     /// The scores of the chosen `K` (a copy of its entry in `scores`).
@@ -72,84 +81,223 @@ pub struct ModelSelection {
     pub best_report: FitReport,
 }
 
-/// Fits one mixture per `K` in `ks` with the settings of `template` (its own `K` is
-/// ignored) on `data` (`n x dim`, row-major) and keeps the one with the lowest `criterion`.
+impl ModelSelection {
+    /// Whether the chosen `K` is the largest of the range: the criterion might still fall
+    /// beyond it, so the range is worth widening.
+    pub fn best_at_upper_bound(&self) -> bool {
+        self.best_n_components == *self.range.end()
+    }
+}
+
+/// Settings of a sweep over component counts; build one with [`SelectionConfig::builder`].
 ///
-/// Data are validated once and the EM buffers are shared by all fits.
+/// Default: `K = 1..=15` (the range of the C-GMR paper's protocol), BIC, every `K` of the
+/// range fitted.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SelectionConfig {
+    components: RangeInclusive<usize>,
+    criterion: Criterion,
+    stop_after_rises: Option<usize>,
+}
+
+impl Default for SelectionConfig {
+    fn default() -> Self {
+        SelectionConfig {
+            components: 1..=15,
+            criterion: Criterion::Bic,
+            stop_after_rises: None,
+        }
+    }
+}
+
+/// Builder of a [`SelectionConfig`]; nothing is checked until [`SelectionConfigBuilder::build`].
+#[derive(Clone, Debug)]
+#[must_use]
+pub struct SelectionConfigBuilder {
+    config: SelectionConfig,
+}
+
+impl SelectionConfigBuilder {
+    /// The component counts to try.
+    pub fn components(mut self, components: RangeInclusive<usize>) -> Self {
+        self.config.components = components;
+        self
+    }
+
+    /// The criterion that picks the model.
+    pub fn criterion(mut self, criterion: Criterion) -> Self {
+        self.config.criterion = criterion;
+        self
+    }
+
+    /// Stop the sweep once the criterion has risen from one `K` to the next this many
+    /// times in a row (`>= 1`); `None` (the default) fits the whole range. A criterion that
+    /// rises `n` times in a row rarely falls below its earlier minimum again, and the
+    /// largest `K` are the slowest fits.
+    pub fn stop_after_rises(mut self, rises: Option<usize>) -> Self {
+        self.config.stop_after_rises = rises;
+        self
+    }
+
+    /// Validates the settings.
+    ///
+    /// # Errors
+    /// [`GmmError::EmptyRange`]; [`GmmError::NoComponents`] if the range starts at 0;
+    /// [`GmmError::InvalidConfig`] for `stop_after_rises(Some(0))`.
+    pub fn build(self) -> Result<SelectionConfig, GmmError> {
+        let c = self.config;
+        let (start, end) = (*c.components.start(), *c.components.end());
+        if c.components.is_empty() {
+            return Err(GmmError::EmptyRange { start, end });
+        }
+        if start == 0 {
+            return Err(GmmError::NoComponents);
+        }
+        if c.stop_after_rises == Some(0) {
+            return Err(GmmError::InvalidConfig {
+                parameter: "stop_after_rises",
+                value: 0.0,
+            });
+        }
+        Ok(c)
+    }
+}
+
+impl SelectionConfig {
+    /// Starts from the defaults.
+    pub fn builder() -> SelectionConfigBuilder {
+        SelectionConfigBuilder {
+            config: SelectionConfig::default(),
+        }
+    }
+
+    /// A builder holding these settings, to change some of them.
+    pub fn to_builder(&self) -> SelectionConfigBuilder {
+        SelectionConfigBuilder {
+            config: self.clone(),
+        }
+    }
+
+    /// The component counts tried.
+    pub fn components(&self) -> RangeInclusive<usize> {
+        self.components.clone()
+    }
+
+    /// The criterion.
+    pub fn criterion(&self) -> Criterion {
+        self.criterion
+    }
+
+    /// The early-stopping rule, if any.
+    pub fn stop_after_rises(&self) -> Option<usize> {
+        self.stop_after_rises
+    }
+
+    /// Fits one mixture per `K` of the range with the settings of `em` (its own `K` is
+    /// ignored) on `data` (`n x dim`, row-major) and keeps the one with the lowest
+    /// criterion (the smaller `K` on ties).
+    ///
+    /// Data are validated (and standardised, if `em` says so) once and the EM buffers are
+    /// shared by all fits. Everything that can be checked is checked before the first fit.
+    ///
+    /// # Errors
+    /// The data errors of [`EmConfig::fit`]; [`GmmError::TooFewSamples`] if the range's end
+    /// exceeds the number of samples; [`GmmError::TooManyComponents`];
+    /// [`GmmError::SegmentTooShort`] if a time segmentation is too short for the largest
+    /// `K`; [`GmmError::SelectionFailed`] wrapping the error of a fit that failed.
+    pub fn select(
+        &self,
+        em: &EmConfig,
+        dim: usize,
+        data: &[f64],
+    ) -> Result<ModelSelection, GmmError> {
+        let (start, end) = (*self.components.start(), *self.components.end());
+        let n = validate_data(dim, data)?;
+        check_components_for(n, end)?;
+        // The largest K is the one a time segmentation may be too short for.
+        em.builder_with_components(end).build()?;
+        let prepared = Prepared::new(em.standardise(), dim, data)?;
+
+        let criterion = self.criterion;
+        let ln_n = (n as f64).ln();
+        let mut workspace = Workspace::new(n, dim, end);
+        let mut scores: Vec<ComponentScore> = Vec::with_capacity(end - start + 1);
+        let mut best: Option<(ComponentScore, GaussianMixture, FitReport)> = None;
+        let mut rises = 0;
+        let mut stopped_early = false;
+        for k in self.components.clone() {
+            let config = em.builder_with_components(k).build()?;
+            let (model, report) =
+                config
+                    .fit_prepared(&prepared, &mut workspace)
+                    .map_err(|source| GmmError::SelectionFailed {
+                        n_components: k,
+                        source: Box::new(source),
+                    })?;
+            let p = model.n_parameters() as f64;
+            let fit_term = -2.0 * n as f64 * report.mean_log_likelihood;
+            let score = ComponentScore {
+                n_components: k,
+                n_parameters: model.n_parameters(),
+                mean_log_likelihood: report.mean_log_likelihood,
+                bic: fit_term + p * ln_n,
+                aic: fit_term + 2.0 * p,
+                iterations: report.iterations,
+                converged: report.converged,
+            };
+            if let Some(previous) = scores.last() {
+                if score.score(criterion) > previous.score(criterion) {
+                    rises += 1;
+                } else {
+                    rises = 0;
+                }
+            }
+            if best
+                .as_ref()
+                .is_none_or(|(b, _, _)| score.score(criterion) < b.score(criterion))
+            {
+                best = Some((score.clone(), model, report));
+            }
+            scores.push(score);
+            if self.stop_after_rises.is_some_and(|limit| rises >= limit) && k < end {
+                stopped_early = true;
+                break;
+            }
+        }
+        let Some((best_score, best_model, best_report)) = best else {
+            return Err(GmmError::EmptyRange { start, end });
+        };
+        Ok(ModelSelection {
+            criterion,
+            range: self.components.clone(),
+            best_n_components: best_model.n_components(),
+            best_score,
+            scores,
+            stopped_early,
+            best_model,
+            best_report,
+        })
+    }
+}
+
+/// Fits one mixture per `K` in `ks` with the settings of `em` (its own `K` is ignored) on
+/// `data` (`n x dim`, row-major) and keeps the one with the lowest `criterion`: the whole
+/// range, no early stopping (for that, see [`SelectionConfig`]).
 ///
 /// # Errors
-/// [`GmmError::EmptyRange`]; [`GmmError::NoComponents`] if the range starts at 0; the data
-/// errors of [`EmConfig::fit`]; [`GmmError::TooFewSamples`] if the range's end exceeds the
-/// number of samples; [`GmmError::SegmentTooShort`] if a time segmentation is too short for
-/// the largest `K`; [`GmmError::SelectionFailed`] wrapping the error of a fit that failed.
+/// Those of [`SelectionConfigBuilder::build`] and [`SelectionConfig::select`].
 pub fn select_components(
     ks: RangeInclusive<usize>,
-    template: &EmConfig,
+    em: &EmConfig,
     dim: usize,
     data: &[f64],
     criterion: Criterion,
 ) -> Result<ModelSelection, GmmError> {
-    let (start, end) = (*ks.start(), *ks.end());
-    if ks.is_empty() {
-        return Err(GmmError::EmptyRange { start, end });
-    }
-    if start == 0 {
-        return Err(GmmError::NoComponents);
-    }
-    let n = validate_data(dim, data)?;
-    if end > n {
-        return Err(GmmError::TooFewSamples {
-            samples: n,
-            components: end,
-        });
-    }
-    let configs = ks
-        .map(|k| template.builder_with_components(k).build())
-        .collect::<Result<Vec<_>, _>>()?;
-
-    let ln_n = (n as f64).ln();
-    let mut workspace = Workspace::new(n, dim, end);
-    let mut scores = Vec::with_capacity(configs.len());
-    let mut best: Option<(ComponentScore, GaussianMixture, FitReport)> = None;
-    for config in &configs {
-        let k = config.n_components();
-        let (model, report) =
-            config
-                .fit_validated(dim, data, &mut workspace)
-                .map_err(|source| GmmError::SelectionFailed {
-                    n_components: k,
-                    source: Box::new(source),
-                })?;
-        let p = model.n_parameters() as f64;
-        let fit_term = -2.0 * n as f64 * report.mean_log_likelihood;
-        let score = ComponentScore {
-            n_components: k,
-            n_parameters: model.n_parameters(),
-            mean_log_likelihood: report.mean_log_likelihood,
-            bic: fit_term + p * ln_n,
-            aic: fit_term + 2.0 * p,
-            iterations: report.iterations,
-            converged: report.converged,
-        };
-        if best
-            .as_ref()
-            .is_none_or(|(b, _, _)| score.score(criterion) < b.score(criterion))
-        {
-            best = Some((score.clone(), model, report));
-        }
-        scores.push(score);
-    }
-    let Some((best_score, best_model, best_report)) = best else {
-        return Err(GmmError::EmptyRange { start, end });
-    };
-    Ok(ModelSelection {
-        criterion,
-        best_n_components: best_model.n_components(),
-        best_score,
-        scores,
-        best_model,
-        best_report,
-    })
+    SelectionConfig::builder()
+        .components(ks)
+        .criterion(criterion)
+        .build()?
+        .select(em, dim, data)
 }
 
 #[cfg(test)]
@@ -213,7 +361,11 @@ mod tests {
     #[test]
     fn failed_fit_names_its_component_count() {
         let data = vec![2.0; 20];
-        let template = EmConfig::builder(1).reg_covar(0.0).build().unwrap();
+        let template = EmConfig::builder(1)
+            .reg_covar(0.0)
+            .standardise(false)
+            .build()
+            .unwrap();
         let err = select_components(1..=2, &template, 2, &data, Criterion::Bic).unwrap_err();
         assert!(
             matches!(

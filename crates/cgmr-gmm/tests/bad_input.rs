@@ -84,8 +84,17 @@ fn identical_samples_fit_thanks_to_reg_covar() {
     let data: Vec<f64> = std::iter::repeat_n([3.0, -1.0, 0.0], 50)
         .flatten()
         .collect();
+    // Standardised, a constant dimension is an error (and every one is constant here).
+    assert!(matches!(
+        EmConfig::builder(1).build().unwrap().fit(3, &data),
+        Err(GmmError::ZeroVariance { dimension: 0 })
+    ));
     for k in 1..=4 {
-        let config = EmConfig::builder(k).reg_covar(1e-6).build().unwrap();
+        let config = EmConfig::builder(k)
+            .reg_covar(1e-6)
+            .standardise(false)
+            .build()
+            .unwrap();
         let (model, report) = config.fit(3, &data).unwrap();
         assert!(report.mean_log_likelihood.is_finite());
         assert!(model.means().iter().all(|m| m.is_finite()));
@@ -95,7 +104,10 @@ fn identical_samples_fit_thanks_to_reg_covar() {
             for i in 0..3 {
                 for j in 0..3 {
                     let expected = if i == j { 1e-6 } else { 0.0 };
-                    assert!((cov[i * 3 + j] - expected).abs() <= 1e-12, "{cov:?}");
+                    // Deviations from the weighted mean are rounding, O(eps |x|) ~ 1e-15:
+                    // their squares are below 1e-28; adding 1e-6 rounds by eps * 1e-6.
+                    let tol = 1e-28 + 2.0 * f64::EPSILON * 1e-6;
+                    assert!((cov[i * 3 + j] - expected).abs() <= tol, "{cov:?}");
                 }
             }
         }
@@ -106,7 +118,11 @@ fn identical_samples_fit_thanks_to_reg_covar() {
 #[test]
 fn identical_samples_without_reg_covar_fail_clearly() {
     let data: Vec<f64> = std::iter::repeat_n([3.0, -1.0], 30).flatten().collect();
-    let config = EmConfig::builder(2).reg_covar(0.0).build().unwrap();
+    let config = EmConfig::builder(2)
+        .reg_covar(0.0)
+        .standardise(false)
+        .build()
+        .unwrap();
     let err = config.fit(2, &data).unwrap_err();
     assert!(
         matches!(err, GmmError::CollapsedComponent { .. }),

@@ -2,7 +2,7 @@
 
 use cgmr_contraction::{GainConfig, GainSet, Measure, compute_gains};
 use cgmr_gmm::io::{self, ModelKind};
-use cgmr_gmm::{Gmr, GmrScratch};
+use cgmr_gmm::{Gmr, GmrParameters, GmrScratch};
 use cgmr_region::{DemonstrationArea, Region, Regions, TargetBall};
 use serde::{Deserialize, Serialize};
 
@@ -79,7 +79,7 @@ pub struct CgmrModel {
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct ModelParameters {
-    gmr: Gmr,
+    gmr: GmrParameters,
     gain_config: GainConfig,
     area: DemonstrationArea,
     target: Vec<f64>,
@@ -89,7 +89,8 @@ struct ModelParameters {
 impl TryFrom<ModelParameters> for CgmrModel {
     type Error = SimError;
     fn try_from(p: ModelParameters) -> Result<Self, SimError> {
-        CgmrModel::new(p.gmr, &p.gain_config, p.area, p.target, p.activation)
+        let gmr = Gmr::from_parameters(p.gmr)?;
+        CgmrModel::new(gmr, &p.gain_config, p.area, p.target, p.activation)
     }
 }
 
@@ -97,7 +98,7 @@ impl From<CgmrModel> for ModelParameters {
     fn from(m: CgmrModel) -> Self {
         ModelParameters {
             gain_config: m.gains.config().clone(),
-            gmr: m.gmr,
+            gmr: m.gmr.into(),
             area: m.area,
             target: m.target,
             activation: m.activation,

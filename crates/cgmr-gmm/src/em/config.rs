@@ -22,8 +22,20 @@ pub enum Init {
 
 /// Validated EM settings; build one with [`EmConfig::builder`].
 ///
-/// Defaults are scikit-learn's: `tol = 1e-3`, `reg_covar = 1e-6`, `max_iter = 100`,
-/// `n_init = 1`, k-means initialisation; the default seed is 0.
+/// Defaults: `tol = 1e-3`, `reg_covar = 1e-6`, `max_iter = 100`, `n_init = 1`, k-means
+/// initialisation (scikit-learn's values), seed 0, and standardisation on.
+///
+/// **Standardisation** (on by default) fits on the data with every dimension shifted to
+/// mean 0 and scaled to standard deviation 1, then maps the mixture back exactly
+/// ([`GaussianMixture::map_affine`](crate::GaussianMixture::map_affine)). `reg_covar` then
+/// means a fraction of each dimension's variance and k-means weighs every dimension alike,
+/// so the fit does not depend on the data's units: data mapped by `x -> s x + o` (per
+/// dimension, any `s > 0`) gives the same mixture mapped the same way, up to rounding.
+/// That is why it is the default: a fixed `reg_covar` in data units swamps data at a scale
+/// of `1e-9` and is lost in data at `1e6`. Turned off, the fit is scikit-learn's
+/// `GaussianMixture(covariance_type="full")` step for step (`reg_covar` in data units), as
+/// a like-for-like comparison with it needs. The reported log-likelihoods are always those
+/// of the returned mixture on the data as given.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EmConfig {
     pub(super) n_components: usize,
@@ -33,6 +45,7 @@ pub struct EmConfig {
     pub(super) n_init: usize,
     pub(super) seed: u64,
     pub(super) init: Init,
+    pub(super) standardise: bool,
 }
 
 /// Builder of an [`EmConfig`]; nothing is checked until [`EmConfigBuilder::build`].
@@ -49,7 +62,9 @@ impl EmConfigBuilder {
         self
     }
 
-    /// Added to every covariance diagonal (>= 0); keeps covariances positive definite.
+    /// Added to every covariance diagonal (>= 0); keeps covariances positive definite. With
+    /// standardisation (the default) it is relative to each dimension's variance, otherwise
+    /// in the data's units squared.
     pub fn reg_covar(mut self, reg_covar: f64) -> Self {
         self.config.reg_covar = reg_covar;
         self
@@ -79,6 +94,13 @@ impl EmConfigBuilder {
         self
     }
 
+    /// Whether to fit on standardised data (see [`EmConfig`]); `true` by default, `false`
+    /// for scikit-learn's exact semantics.
+    pub fn standardise(mut self, standardise: bool) -> Self {
+        self.config.standardise = standardise;
+        self
+    }
+
     /// Validates the settings.
     ///
     /// # Errors
@@ -86,7 +108,11 @@ impl EmConfigBuilder {
     /// is not finite and positive, a `reg_covar` that is not finite and non-negative, or a
     /// zero `max_iter` or `n_init`; [`GmmError::SegmentTooShort`] for a time segmentation with
     /// a demonstration shorter than `K` (or none at all, reported as demonstration 0 of
-    /// length 0).
+    /// length 0); [`GmmError::SegmentLengthsOverflow`] if its lengths add up to more than
+    /// `usize::MAX`.
+    ///
+    /// `K` is checked against the data (and [`MAX_COMPONENTS`](crate::MAX_COMPONENTS)) when
+    /// fitting, before anything sized by `K` is allocated.
     pub fn build(self) -> Result<EmConfig, GmmError> {
         let c = self.config;
         if c.n_components == 0 {
@@ -135,6 +161,7 @@ impl EmConfigBuilder {
                     components: c.n_components,
                 });
             }
+            segment_total(lengths)?;
         }
         Ok(c)
     }
@@ -163,7 +190,7 @@ pub struct FitReport {
 }
 
 impl EmConfig {
-    /// Starts a configuration for `n_components` components with scikit-learn's defaults.
+    /// Starts a configuration for `n_components` components with the defaults above.
     pub fn builder(n_components: usize) -> EmConfigBuilder {
         EmConfigBuilder {
             config: EmConfig {
@@ -174,6 +201,7 @@ impl EmConfig {
                 n_init: 1,
                 seed: 0,
                 init: Init::KMeans,
+                standardise: true,
             },
         }
     }
@@ -226,6 +254,19 @@ impl EmConfig {
     pub fn init(&self) -> &Init {
         &self.init
     }
+
+    /// Whether the fit runs on standardised data.
+    pub fn standardise(&self) -> bool {
+        self.standardise
+    }
+}
+
+/// The sum of time-segment lengths, checked.
+pub(super) fn segment_total(lengths: &[usize]) -> Result<usize, GmmError> {
+    lengths
+        .iter()
+        .try_fold(0usize, |total, &l| total.checked_add(l))
+        .ok_or(GmmError::SegmentLengthsOverflow)
 }
 
 #[cfg(test)]
@@ -264,5 +305,15 @@ mod tests {
                 components: 3
             })
         ));
+        // Issue 11 item 6: lengths whose sum wraps.
+        let wrapping = EmConfig::builder(2)
+            .init(Init::TimeSegments {
+                lengths: vec![usize::MAX, 451],
+            })
+            .build();
+        assert!(
+            matches!(wrapping, Err(GmmError::SegmentLengthsOverflow)),
+            "{wrapping:?}"
+        );
     }
 }

@@ -1,43 +1,122 @@
 //! The EM driver: restarts, the iteration loop and its stopping rule, on a validated data set.
 
+use std::borrow::Cow;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use super::config::segment_total;
+use super::standardise::Standardisation;
 use super::workspace::{Snapshot, Workspace};
 use super::{EmConfig, FitReport, Init};
-use crate::{GaussianMixture, GmmError};
+use crate::mixture::check_dim;
+use crate::{GaussianMixture, GmmError, MAX_COMPONENTS};
+
+/// The data as EM sees it: as given, or standardised (then with the map back).
+pub(crate) struct Prepared<'a> {
+    dim: usize,
+    data: Cow<'a, [f64]>,
+    standardisation: Option<Standardisation>,
+}
+
+impl<'a> Prepared<'a> {
+    /// Prepares data already checked by [`validate_data`].
+    ///
+    /// # Errors
+    /// Those of [`Standardisation::of`] when `standardise` is set.
+    pub(crate) fn new(standardise: bool, dim: usize, data: &'a [f64]) -> Result<Self, GmmError> {
+        if !standardise {
+            return Ok(Prepared {
+                dim,
+                data: Cow::Borrowed(data),
+                standardisation: None,
+            });
+        }
+        let standardisation = Standardisation::of(dim, data)?;
+        Ok(Prepared {
+            dim,
+            data: Cow::Owned(standardisation.apply(data)),
+            standardisation: Some(standardisation),
+        })
+    }
+
+    /// Number of samples.
+    pub(crate) fn n(&self) -> usize {
+        self.data.len() / self.dim
+    }
+
+    /// A mixture fitted on the prepared data, and its report, in the data's own units: the
+    /// mixture mapped back, its log-likelihoods shifted by the map's log-Jacobian.
+    fn restore(
+        &self,
+        mixture: GaussianMixture,
+        mut report: FitReport,
+    ) -> Result<(GaussianMixture, FitReport), GmmError> {
+        let Some(standardisation) = &self.standardisation else {
+            return Ok((mixture, report));
+        };
+        let mixture = standardisation.restore(&mixture, report.iterations)?;
+        let shift = standardisation.log_jacobian();
+        report.mean_log_likelihood -= shift;
+        report.lower_bound -= shift;
+        report
+            .lower_bound_history
+            .iter_mut()
+            .for_each(|v| *v -= shift);
+        Ok((mixture, report))
+    }
+}
+
+/// `K` against the number of samples, then against [`MAX_COMPONENTS`]: before anything sized
+/// by `K` exists.
+pub(crate) fn check_components_for(samples: usize, components: usize) -> Result<(), GmmError> {
+    if samples < components {
+        return Err(GmmError::TooFewSamples {
+            samples,
+            components,
+        });
+    }
+    if components > MAX_COMPONENTS {
+        return Err(GmmError::TooManyComponents {
+            components,
+            max: MAX_COMPONENTS,
+        });
+    }
+    Ok(())
+}
 
 impl EmConfig {
     /// Fits a mixture to `data` (`n x dim`, row-major).
     ///
+    /// `K` is checked against `n` and [`MAX_COMPONENTS`] before anything sized by `K` is
+    /// allocated.
+    ///
     /// # Errors
-    /// [`GmmError::ZeroDimension`], [`GmmError::NoSamples`], [`GmmError::LengthMismatch`]
-    /// (length not a multiple of `dim`), [`GmmError::NonFinite`] (NaN or infinite sample),
-    /// [`GmmError::TooFewSamples`] (`n < K`), [`GmmError::SegmentLengthsMismatch`],
+    /// [`GmmError::ZeroDimension`], [`GmmError::TooManyDimensions`], [`GmmError::NoSamples`],
+    /// [`GmmError::LengthMismatch`] (length not a multiple of `dim`), [`GmmError::NonFinite`]
+    /// (NaN or infinite sample), [`GmmError::TooFewSamples`] (`n < K`),
+    /// [`GmmError::TooManyComponents`], [`GmmError::SegmentLengthsMismatch`],
+    /// [`GmmError::ZeroVariance`] (standardising a constant dimension),
     /// [`GmmError::CollapsedComponent`], [`GmmError::NumericalOverflow`].
     pub fn fit(&self, dim: usize, data: &[f64]) -> Result<(GaussianMixture, FitReport), GmmError> {
         let n = validate_data(dim, data)?;
+        check_components_for(n, self.n_components)?;
+        let prepared = Prepared::new(self.standardise, dim, data)?;
         let mut workspace = Workspace::new(n, dim, self.n_components);
-        self.fit_validated(dim, data, &mut workspace)
+        self.fit_prepared(&prepared, &mut workspace)
     }
 
-    /// Fits on data already checked by [`validate_data`], reusing `workspace`.
-    pub(crate) fn fit_validated(
+    /// Fits on prepared data, reusing `workspace`.
+    pub(crate) fn fit_prepared(
         &self,
-        dim: usize,
-        data: &[f64],
+        prepared: &Prepared<'_>,
         workspace: &mut Workspace,
     ) -> Result<(GaussianMixture, FitReport), GmmError> {
-        let n = data.len() / dim;
+        let (dim, data, n) = (prepared.dim, &prepared.data[..], prepared.n());
         let k = self.n_components;
-        if n < k {
-            return Err(GmmError::TooFewSamples {
-                samples: n,
-                components: k,
-            });
-        }
+        check_components_for(n, k)?;
         if let Init::TimeSegments { lengths } = &self.init {
-            let total: usize = lengths.iter().sum();
+            let total = segment_total(lengths)?;
             if total != n {
                 return Err(GmmError::SegmentLengthsMismatch { total, samples: n });
             }
@@ -82,7 +161,7 @@ impl EmConfig {
             ws.means.clone(),
             ws.covariances.clone(),
         )?;
-        Ok((mixture, report))
+        prepared.restore(mixture, report)
     }
 
     fn run_restart(
@@ -102,7 +181,8 @@ impl EmConfig {
                 let mut start = 0;
                 for &length in lengths {
                     for t in 0..length {
-                        ws.labels[start + t] = t * k / length;
+                        // In u128: `t * k` may exceed usize for very long demonstrations.
+                        ws.labels[start + t] = (t as u128 * k as u128 / length as u128) as usize;
                     }
                     start += length;
                 }
@@ -119,7 +199,8 @@ impl EmConfig {
         ws.m_step(data, self.reg_covar, &mut reseeded)?;
 
         let mut lower_bound = f64::NEG_INFINITY;
-        let mut history = Vec::with_capacity(self.max_iter);
+        // `max_iter` is the user's: reserve a bounded amount, grow with the iterations run.
+        let mut history = Vec::with_capacity(self.max_iter.min(1024));
         let mut converged = false;
         let mut iterations = 0;
         for iteration in 1..=self.max_iter {
@@ -150,9 +231,7 @@ impl EmConfig {
 
 /// Checks `data` (`n x dim` row-major) once and returns `n`.
 pub(crate) fn validate_data(dim: usize, data: &[f64]) -> Result<usize, GmmError> {
-    if dim == 0 {
-        return Err(GmmError::ZeroDimension);
-    }
+    check_dim(dim)?;
     if data.is_empty() {
         return Err(GmmError::NoSamples);
     }
@@ -223,17 +302,29 @@ mod tests {
         assert!(report.converged);
         assert!(report.reseeded.is_empty());
         let ll = model.mean_log_likelihood(&data).unwrap();
-        assert!((ll - report.mean_log_likelihood).abs() <= 1e-9 * ll.abs());
+        // The report is computed before the map back and the weights' normalisation; their
+        // rounding, amplified by covariances of condition ~1, is far below 1e-9 of |ll| + 1.
+        assert!((ll - report.mean_log_likelihood).abs() <= 1e-9 * (ll.abs() + 1.0));
     }
 
     #[test]
     fn empty_component_is_reseeded_not_nan() {
         // Identical samples: k-means leaves components empty; reg_covar keeps them usable.
         let data = vec![1.5; 12];
-        let (model, report) = EmConfig::builder(3).build().unwrap().fit(2, &data).unwrap();
+        let config = EmConfig::builder(3).standardise(false).build().unwrap();
+        let (model, report) = config.fit(2, &data).unwrap();
         assert!(!report.reseeded.is_empty());
         assert!(report.mean_log_likelihood.is_finite());
-        assert!(model.means().iter().all(|m| (m - 1.5).abs() < 1e-12));
+        // A weighted mean of six copies of 1.5: the sums' rounding, 6 eps relative each.
+        let tol = 16.0 * 6.0 * f64::EPSILON * 1.5;
+        assert!(model.means().iter().all(|m| (m - 1.5).abs() <= tol));
+    }
+
+    #[test]
+    fn constant_dimensions_cannot_be_standardised() {
+        let data = [1.0, 1.5, 2.0, 1.5, 3.0, 1.5];
+        let err = EmConfig::builder(1).build().unwrap().fit(2, &data);
+        assert!(matches!(err, Err(GmmError::ZeroVariance { dimension: 1 })));
     }
 
     #[test]
@@ -241,6 +332,7 @@ mod tests {
         let data = vec![1.5; 12];
         let err = EmConfig::builder(2)
             .reg_covar(0.0)
+            .standardise(false)
             .build()
             .unwrap()
             .fit(2, &data)

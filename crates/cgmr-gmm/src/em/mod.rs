@@ -1,7 +1,9 @@
 //! Expectation-maximisation for full-covariance Gaussian mixtures.
 //!
-//! The iteration is scikit-learn's `GaussianMixture(covariance_type="full")`, step for step,
-//! so that fits can be compared like for like:
+//! By default the fit runs on the data standardised per dimension and maps the mixture back
+//! (see [`EmConfig`]), so that it does not depend on the data's units. On the data it runs
+//! on, the iteration is scikit-learn's `GaussianMixture(covariance_type="full")`, step for
+//! step, so that fits can be compared like for like (with standardisation off, exactly):
 //!
 //! * initial responsibilities are one-hot labels (from k-means, or from time segments),
 //!   turned into parameters by one M-step;
@@ -37,9 +39,10 @@
 mod config;
 mod driver;
 mod kernels;
+mod standardise;
 mod workspace;
 
 pub use config::{EmConfig, EmConfigBuilder, FitReport, Init};
-pub(crate) use driver::validate_data;
+pub(crate) use driver::{Prepared, check_components_for, validate_data};
 pub use workspace::MAX_RESEEDS_PER_COMPONENT;
 pub(crate) use workspace::Workspace;
