@@ -11,8 +11,9 @@ use crate::linalg;
 /// Validation factorises every `d x d` covariance (`O(K d^3)`), and a model file of the
 /// size limit could otherwise make loading take many seconds (`d = 2800` took 12-19 s).
 /// 64 leaves room for real robots: joint positions and velocities of a 32-joint humanoid,
-/// or a 7-joint arm's (14), or a 6-D pose and its twist (12); at the cap the worst
-/// admissible file validates in well under a second.
+/// or a 7-joint arm's (14), or a 6-D pose and its twist (12). At both caps (`d = 64`,
+/// `K = 1024`, a 34 MB file, within the 64 MiB file limit) loading and validating took
+/// 0.49 s on a heavily loaded 2-core machine, and conditioning it for GMR 0.32 s more.
 pub const MAX_DIM: usize = 64;
 
 /// The largest number of components `K` a mixture may have.

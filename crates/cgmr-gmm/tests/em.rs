@@ -2,7 +2,7 @@
 
 mod common;
 
-use cgmr_gmm::{Criterion, EmConfig, GaussianMixture, Init, select_components};
+use cgmr_gmm::{Criterion, EmConfig, GaussianMixture, Init, SelectionConfig, select_components};
 use common::{four_in_4d, match_components, three_in_2d};
 
 fn assert_recovers(truth: &common::Truth, n: usize, seed: u64, mean_tol: f64) {
@@ -212,4 +212,79 @@ fn a_fitted_model_round_trips_through_a_file() {
     let back = GaussianMixture::load(&path).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
     assert_eq!(back, model);
+}
+
+#[test]
+fn standardised_selection_does_not_depend_on_the_units() {
+    // Issue 9: with reg_covar = 1e-6 in data units, data at a scale of 1e-9 look like one
+    // blob; standardised, every scale finds the three components.
+    let truth = three_in_2d();
+    let data = truth.sample(600, 12);
+    let scaled = |s: f64| data.iter().map(|v| v * s).collect::<Vec<f64>>();
+    let raw = EmConfig::builder(1).standardise(false).build().unwrap();
+    let tiny = select_components(1..=6, &raw, 2, &scaled(1e-9), Criterion::Bic).unwrap();
+    assert_eq!(tiny.best_n_components, 1, "{:?}", tiny.scores);
+    let standardised = EmConfig::builder(1).build().unwrap();
+    for s in [1e-9, 1.0, 1e6] {
+        let selection =
+            select_components(1..=6, &standardised, 2, &scaled(s), Criterion::Bic).unwrap();
+        assert_eq!(
+            selection.best_n_components, 3,
+            "scale {s}: {:?}",
+            selection.scores
+        );
+    }
+}
+
+#[test]
+fn selection_says_when_the_best_k_is_the_largest_tried() {
+    let truth = four_in_4d();
+    let data = truth.sample(400, 13);
+    let em = EmConfig::builder(1).seed(1).build().unwrap();
+    let short = select_components(1..=3, &em, 4, &data, Criterion::Bic).unwrap();
+    assert_eq!(short.best_n_components, 3);
+    assert!(short.best_at_upper_bound());
+    assert!(!short.stopped_early);
+    let wide = select_components(1..=8, &em, 4, &data, Criterion::Bic).unwrap();
+    assert_eq!(wide.best_n_components, 4);
+    assert!(!wide.best_at_upper_bound());
+}
+
+#[test]
+fn early_stopping_stops_after_the_criterion_rose_n_times() {
+    let truth = three_in_2d();
+    let data = truth.sample(600, 14);
+    let em = EmConfig::builder(1).seed(2).build().unwrap();
+    let full = select_components(1..=10, &em, 2, &data, Criterion::Bic).unwrap();
+    for rises in 1..=3 {
+        let config = SelectionConfig::builder()
+            .components(1..=10)
+            .stop_after_rises(Some(rises))
+            .build()
+            .unwrap();
+        let early = config.select(&em, 2, &data).unwrap();
+        // The fits are the same ones, so the scores are a prefix of the full sweep's.
+        assert_eq!(early.scores[..], full.scores[..early.scores.len()]);
+        let bic: Vec<f64> = early.scores.iter().map(|s| s.bic).collect();
+        if early.stopped_early {
+            // It stopped exactly when the last `rises` steps all went up.
+            let tail = &bic[bic.len() - rises - 1..];
+            assert!(tail.windows(2).all(|w| w[1] > w[0]), "{bic:?}");
+            assert!(early.scores.len() < 10);
+        } else {
+            assert_eq!(early.scores.len(), 10);
+        }
+        assert_eq!(early.best_n_components, 3);
+        // Past the true K = 3 the criterion rises at once: one rise is enough to stop.
+        if rises == 1 {
+            assert!(early.stopped_early && early.scores.len() == 4, "{bic:?}");
+        }
+    }
+    assert!(matches!(
+        SelectionConfig::builder().stop_after_rises(Some(0)).build(),
+        Err(cgmr_gmm::GmmError::InvalidConfig {
+            parameter: "stop_after_rises",
+            ..
+        })
+    ));
 }
