@@ -15,7 +15,7 @@
 //! error.
 //!
 //! Validation is a separate, explicit step with its own typed errors: the payload is a
-//! plain parameter struct (e.g. [`MixtureParameters`](crate::MixtureParameters)), decoded
+//! plain parameter struct (e.g. [`MixtureParameters`]), decoded
 //! as is, then checked by the model's own constructor. A type stored in model files
 //! implements [`ModelFile`] (its kind tag, its parameter struct, its error type and the two
 //! conversions) and gets [`encode_model`], [`decode_model`], [`save_model`] and

@@ -8,6 +8,17 @@
 //! finite and meaningful arbitrarily far from the data. Per-point GMR prediction works on
 //! precomputed flat arrays and allocates nothing.
 //!
+//! Where things are:
+//! - [`GaussianMixture`]: parameters, validation (dimension and `K` capped at [`MAX_DIM`]
+//!   and [`MAX_COMPONENTS`]), densities, responsibilities, [`GaussianMixture::map_affine`].
+//! - [`EmConfig`]: EM (scikit-learn's iteration; on standardised data by default, so fits do
+//!   not depend on the data's units), [`FitReport`].
+//! - [`select_components`] and [`SelectionConfig`]: BIC/AIC sweeps over `K`, optionally
+//!   stopping early; [`ModelSelection::best_at_upper_bound`] flags a range that was too short.
+//! - [`Gmr`]: the regression, [`GmrScratch`] its per-point memory.
+//! - [`io`]: model files; [`MixtureParameters`] and [`GmrParameters`] are the unvalidated
+//!   forms that files hold, validated by `from_parameters` with typed errors.
+//!
 //! ```
 //! use cgmr_gmm::GaussianMixture;
 //!
