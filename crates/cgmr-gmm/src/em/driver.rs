@@ -9,8 +9,8 @@ use super::config::segment_total;
 use super::standardise::Standardisation;
 use super::workspace::{Snapshot, Workspace};
 use super::{EmConfig, FitReport, Init};
-use crate::mixture::check_dim;
-use crate::{GaussianMixture, GmmError, MAX_COMPONENTS};
+use crate::mixture::{check_components, check_dim};
+use crate::{GaussianMixture, GmmError};
 
 /// The data as EM sees it: as given, or standardised (then with the map back).
 pub(crate) struct Prepared<'a> {
@@ -67,8 +67,8 @@ impl<'a> Prepared<'a> {
     }
 }
 
-/// `K` against the number of samples, then against [`MAX_COMPONENTS`]: before anything sized
-/// by `K` exists.
+/// `K` against the number of samples, then against zero and [`MAX_COMPONENTS`](crate::MAX_COMPONENTS):
+/// before anything sized by `K` exists.
 pub(crate) fn check_components_for(samples: usize, components: usize) -> Result<(), GmmError> {
     if samples < components {
         return Err(GmmError::TooFewSamples {
@@ -76,20 +76,14 @@ pub(crate) fn check_components_for(samples: usize, components: usize) -> Result<
             components,
         });
     }
-    if components > MAX_COMPONENTS {
-        return Err(GmmError::TooManyComponents {
-            components,
-            max: MAX_COMPONENTS,
-        });
-    }
-    Ok(())
+    check_components(components)
 }
 
 impl EmConfig {
     /// Fits a mixture to `data` (`n x dim`, row-major).
     ///
-    /// `K` is checked against `n` and [`MAX_COMPONENTS`] before anything sized by `K` is
-    /// allocated.
+    /// `K` is checked against `n` and [`MAX_COMPONENTS`](crate::MAX_COMPONENTS) before
+    /// anything sized by `K` is allocated.
     ///
     /// # Errors
     /// [`GmmError::ZeroDimension`], [`GmmError::TooManyDimensions`], [`GmmError::NoSamples`],
