@@ -260,7 +260,9 @@ fn compare_motion(
         source,
     };
     let ours_at = |seed: u64| -> Result<Sweep, PeerError> {
+        // scikit-learn's exact semantics: no standardisation, reg_covar in data units.
         let config = EmConfig::builder(1)
+            .standardise(false)
             .tol(settings.tol)
             .reg_covar(settings.reg_covar)
             .max_iter(settings.max_iter)
@@ -272,8 +274,8 @@ fn compare_motion(
             select_components(
                 settings.k_min..=settings.k_max,
                 &config,
-                &flat,
                 4,
+                &flat,
                 Criterion::Bic,
             )
         });

@@ -157,7 +157,7 @@ fn matrix(
 /// The dimensions and their product.
 fn dimensions(element: &Element<'_>, budget: &mut Budget) -> Result<(Vec<usize>, u64), Fail> {
     let bad = || element.fail(MatProblem::BadDimensions);
-    if element.data.len() % 4 != 0 || element.data.len() < 8 {
+    if !element.data.len().is_multiple_of(4) || element.data.len() < 8 {
         return Err(bad());
     }
     let rank = element.data.len() / 4;
@@ -235,7 +235,7 @@ fn numbers(
         }
     };
     let bytes = element.data;
-    if bytes.len() % size != 0 {
+    if !bytes.len().is_multiple_of(size) {
         return Err(element.fail(MatProblem::RaggedData {
             bytes: bytes.len() as u32,
             element_size: size as u32,
