@@ -51,8 +51,8 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
     let config = ClfConfig::builder().asymmetric_parts(3).build().unwrap();
-    let (energy, _) = config.learn(&demos).unwrap();
-    let field = ClfDmField::new(em.regression(2).unwrap(), energy, config.correction()).unwrap();
+    let (energy, report) = config.learn(&demos).unwrap();
+    let field = ClfDmField::new(em.regression(2).unwrap(), energy, report.correction).unwrap();
     let mut scratch = field.scratch();
     let mut out = [0.0; 2];
     c.bench_function("clfdm_velocity_k5", |b| {

@@ -1,24 +1,49 @@
-//! Converged reproductions of SEDS (both objectives), CLF0 and CLF3 over the 26
-//! single-pattern LASA motions, with the benchmark's rollout protocol: first 3 demos, every
-//! 10th sample for training, explicit Euler at dt = 2 ms from each demo's start, tolerance
-//! 1% of the start's distance to the target, time cap 4x the longest demonstration.
+//! The baselines on the 26 single-pattern LASA motions with the benchmark's protocol, seed 0:
+//! reproductions converged, grid convergence, V_e and training time of SEDS (likelihood and
+//! MSE), SEDS-II CLF0 and CLF3.
 //!
-//! `cargo run -p cgmr-baselines --example lasa_convergence [--margin EPS] [--verbose] [MOTION...]`
-//! (`--margin` sets SEDS's stability margin, default the crate's; `--clf-data-units` runs
-//! CLF-DM with the former energy normalisation, `V ~ |x - x*|^2` in data units). Failures are listed on
-//! stderr with the final distance, the tolerance and the speed there.
+//! Protocol (as `cargo xtask bench-lasa`, one seed): first 3 demonstrations, every 10th
+//! sample for training, K by BIC over 1..15 (EM seed 0); explicit Euler at dt = 2 ms; a
+//! reproduction starts at each demonstration's first point and arrives within 1% of its
+//! start distance; the grid is 10 x 10 starts over 3x the demonstrations' bounding box,
+//! arriving within 1% of the box's diagonal; time cap 4x the longest demonstration; V_e over
+//! every full-resolution sample of the 3 demonstrations; training time = BIC sweep + the
+//! method's own optimisation (single thread).
+//!
+//! `cargo run -p cgmr-baselines --example lasa_convergence [OPTIONS] [MOTION...]`, options:
+//! `--margin EPS` (SEDS's stability margin; default the original formulation's tolerance),
+//! `--projected` (SEDS from our projected EM mixture instead of the original's deformed
+//! one), `--clf-original` (CLF-DM with the original's `rho0 = 1` mm/s and `kappa0 = 0.1` per
+//! mm^2 instead of the values derived from the data), `--rescale` (the original's per-step
+//! rescaling for the 2 ms step), `--restarts N` (CLF starts), `--floor TOL` (CLF eigenvalue
+//! floor), `--cap F` (time cap F times the longest demonstration instead of 4), `--verbose`. Failures are listed on stderr with the final distance, the
+//! tolerance and the speed there.
 
 use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
-use cgmr_baselines::{ClfConfig, ClfDmField, DEFAULT_RHO0, Objective, SedsConfig};
+use cgmr_baselines::{
+    ClfConfig, ClfDmField, Initialisation, ORIGINAL_KAPPA0, ORIGINAL_RHO0, Objective, SedsConfig,
+};
 use cgmr_data::{Demonstration, lasa};
 use cgmr_gmm::{Criterion, EmConfig, select_components};
-use cgmr_sim::{RolloutConfig, VectorField, rollout};
+use cgmr_sim::{RolloutConfig, Tolerance, VectorField, rollout};
+
+const LABELS: [&str; 4] = ["SEDS-L", "SEDS-MSE", "CLF0", "CLF3"];
+
+/// One method on one motion.
+#[derive(Clone, Copy, Default)]
+struct Cell {
+    reproductions: usize,
+    grid: usize,
+    velocity_error: f64,
+    time: Duration,
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = match std::env::var_os("CGMR_LASA_DIR") {
         Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets/lasa"),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../datasets/lasa"),
     };
     if !dir.is_dir() {
         eprintln!("LASA dataset not found (set CGMR_LASA_DIR); skipping lasa_convergence");
@@ -26,14 +51,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let mut margin = None;
     let mut verbose = false;
-    let mut clf_data_units = false;
+    let mut projected = false;
+    let mut clf_original = false;
+    let mut rescale = false;
+    let mut restarts = None;
+    let mut floor = None;
+    let mut cap_factor = 4.0;
     let mut names = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
+        let mut value = |name: &str| args.next().ok_or(format!("{name} needs a value"));
         match arg.as_str() {
-            "--margin" => margin = Some(args.next().ok_or("--margin needs a value")?.parse()?),
+            "--margin" => margin = Some(value("--margin")?.parse()?),
+            "--restarts" => restarts = Some(value("--restarts")?.parse()?),
+            "--floor" => floor = Some(value("--floor")?.parse()?),
+            "--cap" => cap_factor = value("--cap")?.parse()?,
             "--verbose" => verbose = true,
-            "--clf-data-units" => clf_data_units = true,
+            "--projected" => projected = true,
+            "--clf-original" => clf_original = true,
+            "--rescale" => rescale = true,
             _ => names.push(arg),
         }
     }
@@ -42,23 +78,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else {
         names
     };
-    let labels = ["SEDS-L", "SEDS-MSE", "CLF0", "CLF3"];
-    let mut totals = [0usize; 4];
-    let mut runs = 0;
     println!(
-        "{:<18} {:>2}  {:>6} {:>8} {:>4} {:>4}",
-        "motion", "K", labels[0], labels[1], labels[2], labels[3]
+        "{:<17} {:>2} | {}   (each: reproductions/3 grid/100 V_e[mm/s] time[s])",
+        "motion",
+        "K",
+        LABELS.map(|l| format!("{l:^25}")).join("|")
     );
+    let mut rows: Vec<[Cell; 4]> = Vec::new();
     for name in &motions {
         let motion = lasa::load_motion(&dir, name)?;
-        let full: Vec<&Demonstration> = motion.demos.iter().take(3).collect();
+        let full: Vec<Demonstration> = motion.demos.iter().take(3).cloned().collect();
         let demos: Vec<Demonstration> = full
             .iter()
             .map(|d| d.subsample(10))
             .collect::<Result<_, _>>()?;
-        let cap = 4.0 * full.iter().map(|d| d.duration()).fold(0.0, f64::max);
-        let config = RolloutConfig::builder().max_time(cap).build()?;
+        let cap = cap_factor * full.iter().map(|d| d.duration()).fold(0.0, f64::max);
+        let reproduce = RolloutConfig::builder()
+            .max_time(cap)
+            .tolerance(Tolerance::RelativeToStart(0.01))
+            .build()?;
+        let grid = RolloutConfig::builder()
+            .max_time(cap)
+            .tolerance(Tolerance::Absolute(0.01 * diagonal(&full)))
+            .build()?;
+        let starts = grid_starts(&full, 10);
         let m = demos[0].dim();
+        let t = Instant::now();
         let mut data = Vec::new();
         for d in &demos {
             for i in 0..d.len() {
@@ -73,111 +118,215 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             2 * m,
             Criterion::Bic,
         )?;
-        let mut counts = [0usize; 4];
+        let bic_time = t.elapsed();
+        let context = Context {
+            full: &full,
+            starts: &starts,
+            reproduce: &reproduce,
+            grid: &grid,
+            motion: name,
+        };
+        let mut cells = [Cell::default(); 4];
         for (slot, objective) in [Objective::Likelihood, Objective::Mse]
             .into_iter()
             .enumerate()
         {
             let mut builder = SedsConfig::builder().objective(objective);
+            if projected {
+                builder = builder.initialisation(Initialisation::Projected);
+            }
             if let Some(eps) = margin {
                 builder = builder.stability_margin(eps);
             }
             let (model, report) = builder.build()?.learn(&demos, &selection.best_model)?;
             if verbose {
                 eprintln!(
-                    "  {name} {}: max eig {:.3e}, {:?}",
-                    labels[slot], report.max_eigenvalue, report.stop
+                    "  {name} {}: max eig {:.3e}, {:?}, {} it",
+                    LABELS[slot], report.max_eigenvalue, report.stop, report.iterations
                 );
             }
-            counts[slot] = count(&model, &full, model.target(), &config, name, labels[slot])?;
+            cells[slot] = context.measure(&model, model.target(), LABELS[slot])?;
+            cells[slot].time = bic_time + report.wall_time;
         }
         let gmr = selection.best_model.regression(m)?;
         for (slot, parts) in [(2, 0), (3, 3)] {
             let mut builder = ClfConfig::builder().asymmetric_parts(parts);
-            if clf_data_units {
-                // The energy is normalised to |x - x*|^2 / c^2; the former normalisation,
-                // |x - x*|^2 in data units, is the same field with rho0 / c^2.
-                builder =
-                    builder.rho0(DEFAULT_RHO0 / (rms_distance(&demos) * rms_distance(&demos)));
+            if clf_original {
+                builder = builder.rho0(ORIGINAL_RHO0).kappa0(ORIGINAL_KAPPA0);
             }
-            let clf = builder.build()?;
-            let (energy, _) = clf.learn(&demos)?;
-            let field = ClfDmField::new(gmr.clone(), energy, clf.correction())?;
-            counts[slot] = count(&field, &full, field.target(), &config, name, labels[slot])?;
+            if let Some(n) = restarts {
+                builder = builder.restarts(n);
+            }
+            if let Some(tol) = floor {
+                builder = builder.eigenvalue_floor(tol);
+            }
+            let (energy, report) = builder.build()?.learn(&demos)?;
+            if verbose {
+                eprintln!(
+                    "  {name} {}: {:?}, {} it, violations {:.1}%, rho0 {:.3}, kappa0 {:.4}",
+                    LABELS[slot],
+                    report.stop,
+                    report.iterations,
+                    100.0 * report.violation_fraction,
+                    report.correction.rho0(),
+                    report.correction.kappa0()
+                );
+            }
+            let mut field = ClfDmField::new(gmr.clone(), energy, report.correction)?;
+            if rescale {
+                field = field.with_step_rescaling(reproduce.dt())?;
+            }
+            cells[slot] = context.measure(&field, field.target(), LABELS[slot])?;
+            cells[slot].time = bic_time + report.wall_time;
         }
-        for (t, c) in totals.iter_mut().zip(counts) {
-            *t += c;
-        }
-        runs += full.len();
         println!(
-            "{name:<18} {:>2}  {:>6} {:>8} {:>4} {:>4}",
-            selection.best_n_components, counts[0], counts[1], counts[2], counts[3]
+            "{name:<17} {:>2} | {}",
+            selection.best_n_components,
+            cells
+                .iter()
+                .map(|c| format!(
+                    "{} {:>3} {:>6.2} {:>6.3}",
+                    c.reproductions,
+                    c.grid,
+                    c.velocity_error,
+                    c.time.as_secs_f64()
+                ))
+                .map(|s| format!("{s:^25}"))
+                .collect::<Vec<_>>()
+                .join("|")
+        );
+        rows.push(cells);
+    }
+    println!("\ntotals over {} motions:", rows.len());
+    for (slot, label) in LABELS.iter().enumerate() {
+        let column: Vec<Cell> = rows.iter().map(|r| r[slot]).collect();
+        let reproductions: usize = column.iter().map(|c| c.reproductions).sum();
+        let grid: usize = column.iter().map(|c| c.grid).sum();
+        let ve = median(column.iter().map(|c| c.velocity_error).collect());
+        let time = median(column.iter().map(|c| c.time.as_secs_f64()).collect());
+        println!(
+            "{label:<9} reproductions {reproductions:>3}/{:<3} grid {grid:>4}/{:<4} ({:>5.1}%)  median V_e {ve:>6.2} mm/s  median training time {time:.3} s",
+            3 * rows.len(),
+            100 * rows.len(),
+            100.0 * grid as f64 / (100 * rows.len()) as f64,
         );
     }
-    println!(
-        "{:<18} {:>2}  {:>6} {:>8} {:>4} {:>4}   (of {runs})",
-        "total", "", totals[0], totals[1], totals[2], totals[3]
-    );
     Ok(())
 }
 
-/// RMS distance of the samples to the mean of the demonstrations' ends.
-fn rms_distance(demos: &[Demonstration]) -> f64 {
-    let m = demos[0].dim();
-    let mut target = vec![0.0; m];
-    for d in demos {
-        for (t, e) in target.iter_mut().zip(d.end()) {
-            *t += e / demos.len() as f64;
-        }
-    }
-    let (mut sum, mut n) = (0.0, 0usize);
-    for d in demos {
-        for i in 0..d.len() {
-            sum += d
-                .position(i)
-                .iter()
-                .zip(&target)
-                .map(|(x, t)| (x - t) * (x - t))
-                .sum::<f64>();
-            n += 1;
-        }
-    }
-    (sum / n as f64).sqrt()
+struct Context<'a> {
+    full: &'a [Demonstration],
+    starts: &'a [Vec<f64>],
+    reproduce: &'a RolloutConfig,
+    grid: &'a RolloutConfig,
+    motion: &'a str,
 }
 
-/// Rollouts from the demonstrations' starts that converge; failures reported on stderr.
-fn count<F: VectorField>(
-    field: &F,
-    demos: &[&Demonstration],
-    target: &[f64],
-    config: &RolloutConfig,
-    motion: &str,
-    label: &str,
-) -> Result<usize, Box<dyn std::error::Error>> {
-    let mut converged = 0;
-    let mut scratch = field.scratch();
-    let mut velocity = vec![0.0; field.dim()];
-    for (i, demo) in demos.iter().enumerate() {
-        let trajectory = rollout(field, demo.start(), target, config)?;
-        if trajectory.converged() {
-            converged += 1;
-        } else {
-            let last = trajectory.last();
-            let distance = last
-                .iter()
-                .zip(target)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt();
-            field.velocity(last, &mut velocity, &mut scratch);
-            let speed = velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
-            eprintln!(
-                "  {motion} {label} demo {i}: {:?} after {:.1} s at {distance:.2} (tolerance {:.2}), speed {speed:.3e}",
-                trajectory.outcome(),
-                trajectory.duration(),
-                trajectory.tolerance()
-            );
+impl Context<'_> {
+    fn measure<F: VectorField>(
+        &self,
+        field: &F,
+        target: &[f64],
+        label: &str,
+    ) -> Result<Cell, Box<dyn std::error::Error>> {
+        let mut cell = Cell::default();
+        let mut scratch = field.scratch();
+        let mut velocity = vec![0.0; field.dim()];
+        let (mut sum, mut count) = (0.0, 0usize);
+        for demo in self.full {
+            for i in 0..demo.len() {
+                field.velocity(demo.position(i), &mut velocity, &mut scratch);
+                sum += velocity
+                    .iter()
+                    .zip(demo.velocity(i))
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>();
+                count += 1;
+            }
+        }
+        cell.velocity_error = (sum / count as f64).sqrt();
+        for (i, demo) in self.full.iter().enumerate() {
+            let trajectory = rollout(field, demo.start(), target, self.reproduce)?;
+            if trajectory.converged() {
+                cell.reproductions += 1;
+            } else {
+                let last = trajectory.last();
+                field.velocity(last, &mut velocity, &mut scratch);
+                eprintln!(
+                    "  {} {label} demo {i}: {:?} after {:.1} s at {:.2} (tolerance {:.2}), speed {:.3e}",
+                    self.motion,
+                    trajectory.outcome(),
+                    trajectory.duration(),
+                    distance(last, target),
+                    trajectory.tolerance(),
+                    norm(&velocity)
+                );
+            }
+        }
+        for start in self.starts {
+            if rollout(field, start, target, self.grid)?.converged() {
+                cell.grid += 1;
+            }
+        }
+        Ok(cell)
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|a| a * a).sum::<f64>().sqrt()
+}
+
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// Lower and upper corners of the demonstrations' bounding box.
+fn bounding_box(demos: &[Demonstration]) -> (Vec<f64>, Vec<f64>) {
+    let m = demos[0].dim();
+    let (mut lower, mut upper) = (vec![f64::INFINITY; m], vec![f64::NEG_INFINITY; m]);
+    for demo in demos {
+        for i in 0..demo.len() {
+            for (d, x) in demo.position(i).iter().enumerate() {
+                lower[d] = lower[d].min(*x);
+                upper[d] = upper[d].max(*x);
+            }
         }
     }
-    Ok(converged)
+    (lower, upper)
+}
+
+fn diagonal(demos: &[Demonstration]) -> f64 {
+    let (lower, upper) = bounding_box(demos);
+    distance(&lower, &upper)
+}
+
+/// `per_side x per_side` starts (2-D, corners included) over 3x the bounding box, centred.
+fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
+    let (lower, upper) = bounding_box(demos);
+    let axis = |d: usize| -> Vec<f64> {
+        let (centre, half) = (0.5 * (lower[d] + upper[d]), 1.5 * (upper[d] - lower[d]));
+        (0..per_side)
+            .map(|i| centre - half + 2.0 * half * i as f64 / (per_side - 1) as f64)
+            .collect()
+    };
+    let (xs, ys) = (axis(0), axis(1));
+    xs.iter()
+        .flat_map(|x| ys.iter().map(move |y| vec![*x, *y]))
+        .collect()
 }

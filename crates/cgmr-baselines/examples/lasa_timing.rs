@@ -93,7 +93,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let config = ClfConfig::builder().asymmetric_parts(parts).build()?;
             let (energy, report) = config.learn(&demos)?;
             clf_times[slot] = report.wall_time;
-            let field = ClfDmField::new(gmr.clone(), energy, config.correction())?;
+            let field = ClfDmField::new(gmr.clone(), energy, report.correction)?;
             converged.push(count_converged(&field, &demos, field.target())?);
             eprintln!(
                 "  {name} CLF{parts}: {} it, {} evals, {:?}, J {:.4}, violations {:.1}%",

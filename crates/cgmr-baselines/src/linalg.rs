@@ -126,6 +126,35 @@ pub(crate) fn max_eigenvalue_of_symmetric_sum(a: &[f64], m: usize) -> f64 {
     values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 
+/// Determinant of a general `m x m` matrix (Gaussian elimination with partial pivoting).
+pub(crate) fn determinant(a: &[f64], m: usize) -> f64 {
+    let mut u = a.to_vec();
+    let mut det = 1.0;
+    for col in 0..m {
+        let pivot = (col..m)
+            .max_by(|&i, &j| u[i * m + col].abs().total_cmp(&u[j * m + col].abs()))
+            .unwrap_or(col);
+        if u[pivot * m + col] == 0.0 {
+            return 0.0;
+        }
+        if pivot != col {
+            for j in 0..m {
+                u.swap(col * m + j, pivot * m + j);
+            }
+            det = -det;
+        }
+        let diagonal = u[col * m + col];
+        det *= diagonal;
+        for i in col + 1..m {
+            let factor = u[i * m + col] / diagonal;
+            for j in col..m {
+                u[i * m + j] -= factor * u[col * m + j];
+            }
+        }
+    }
+    det
+}
+
 /// Number of entries of an `m x m` lower triangle, diagonal included.
 pub(crate) const fn triangle_len(m: usize) -> usize {
     m * (m + 1) / 2
@@ -222,6 +251,17 @@ mod tests {
             max_eigenvalue_of_symmetric_sum(&[-1.0, 5.0, -5.0, -2.0], 2),
             -2.0
         );
+    }
+
+    #[test]
+    fn determinant_of_small_matrices() {
+        assert_eq!(determinant(&[2.0, 1.0, 1.0, 3.0], 2), 5.0);
+        // A pivot swap: the sign flips back.
+        assert_eq!(determinant(&[0.0, 1.0, 1.0, 0.0], 2), -1.0);
+        assert_eq!(determinant(&[1.0, 2.0, 2.0, 4.0], 2), 0.0);
+        let a = [2.0, -1.0, 0.0, 1.0, 3.0, 2.0, 0.0, 1.0, 4.0];
+        // 2 (12 - 2) + 1 (4 - 0) = 24; elimination rounds a few ulps of 24.
+        assert!((determinant(&a, 3) - 24.0).abs() < 1e-13);
     }
 
     #[test]

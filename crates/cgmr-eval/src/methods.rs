@@ -168,18 +168,16 @@ impl Method {
             }
             Method::SedsIiClf0 | Method::SedsIiClf3 => {
                 let parts = if self == Method::SedsIiClf0 { 0 } else { 3 };
-                // The original's units: its energy is `|x - x*|^2` in the data's units (mm^2
-                // on LASA) with `rho0 = 1` in those units per second. Our learned energy is
-                // normalised to `(|x - x*| / c)^2` (c the RMS distance to the target), so the
-                // same field needs `rho0 / c^2`.
-                let c = rms_distance(&fit.training_demos, &target);
+                // The original's correction: rho0 = 1 mm/s, kappa0 = 0.1 per mm^2 (its LASA
+                // scripts), without its optional per-step rescaling (they do not pass dt).
                 let config = ClfConfig::builder()
                     .asymmetric_parts(parts)
-                    .rho0(cgmr_baselines::DEFAULT_RHO0 / (c * c).max(f64::MIN_POSITIVE))
+                    .rho0(cgmr_baselines::ORIGINAL_RHO0)
+                    .kappa0(cgmr_baselines::ORIGINAL_KAPPA0)
                     .seed(seed)
                     .build()?;
                 let (energy, report) = config.learn(&fit.training_demos)?;
-                let field = ClfDmField::new(fit.model.gmr().clone(), energy, config.correction())?;
+                let field = ClfDmField::new(fit.model.gmr().clone(), energy, report.correction)?;
                 Ok(TrainedMethod {
                     method: self,
                     training_time: timings.selection + timings.regression + report.wall_time,
@@ -371,22 +369,6 @@ impl TrainedSystem for CgmrSystem {
     fn cgmr_model(&self) -> Option<&CgmrModel> {
         Some(&self.model)
     }
-}
-
-/// Root-mean-square distance of the demonstrations' samples to `target`.
-fn rms_distance(demos: &[Demonstration], target: &[f64]) -> f64 {
-    let (mut sum, mut count) = (0.0, 0usize);
-    for demo in demos {
-        for p in demo.positions().chunks_exact(demo.dim()) {
-            sum += p
-                .iter()
-                .zip(target)
-                .map(|(x, t)| (x - t) * (x - t))
-                .sum::<f64>();
-            count += 1;
-        }
-    }
-    (sum / count.max(1) as f64).sqrt()
 }
 
 fn predict_with<F: VectorField>(field: &F, demo: &Demonstration) -> Result<Vec<f64>, SimError> {

@@ -41,6 +41,29 @@ pub fn joint_data(demos: &[Demonstration]) -> Vec<f64> {
     data
 }
 
+/// The baselines' target (mean of the demonstrations' last points) and scales: RMS
+/// distance to it and RMS speed over every sample.
+pub fn target_and_scales(demos: &[Demonstration]) -> (Vec<f64>, f64, f64) {
+    let m = demos[0].dim();
+    let target: Vec<f64> = (0..m)
+        .map(|i| demos.iter().map(|d| d.end()[i]).sum::<f64>() / demos.len() as f64)
+        .collect();
+    let (mut distance_sq, mut speed_sq, mut n) = (0.0, 0.0, 0.0);
+    for d in demos {
+        for i in 0..d.len() {
+            let (x, v) = (d.position(i), d.velocity(i));
+            distance_sq += x
+                .iter()
+                .zip(&target)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>();
+            speed_sq += v.iter().map(|a| a * a).sum::<f64>();
+            n += 1.0;
+        }
+    }
+    (target, (distance_sq / n).sqrt(), (speed_sq / n).sqrt())
+}
+
 /// An EM mixture with `k` components on the joint data.
 pub fn em_mixture(demos: &[Demonstration], k: usize) -> GaussianMixture {
     let data = joint_data(demos);
