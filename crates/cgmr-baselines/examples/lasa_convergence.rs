@@ -3,7 +3,7 @@
 //! MSE), SEDS-II CLF0 and CLF3.
 //!
 //! Protocol (as `cargo xtask bench-lasa`, one seed): first 3 demonstrations, every 10th
-//! sample for training, K by BIC over 1..15 (EM seed 0); explicit Euler at dt = 2 ms; a
+//! sample for training, K by BIC over 1..15 (EM seeded); explicit Euler at dt = 2 ms; a
 //! reproduction starts at each demonstration's first point and arrives within 1% of its
 //! start distance; the grid is 10 x 10 starts over 3x the demonstrations' bounding box,
 //! arriving within 1% of the box's diagonal; time cap 4x the longest demonstration; V_e over
@@ -16,7 +16,8 @@
 //! one), `--clf-original` (CLF-DM with the original's `rho0 = 1` mm/s and `kappa0 = 0.1` per
 //! mm^2 instead of the values derived from the data), `--rescale` (the original's per-step
 //! rescaling for the 2 ms step), `--restarts N` (CLF starts), `--floor TOL` (CLF eigenvalue
-//! floor), `--cap F` (time cap F times the longest demonstration instead of 4), `--verbose`. Failures are listed on stderr with the final distance, the
+//! floor), `--cap F` (time cap F times the longest demonstration instead of 4), `--seed S`
+//! (EM and CLF seed, default 0), `--verbose`. Failures are listed on stderr with the final distance, the
 //! tolerance and the speed there.
 
 use std::path::PathBuf;
@@ -57,6 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut restarts = None;
     let mut floor = None;
     let mut cap_factor = 4.0;
+    let mut seed = 0;
     let mut names = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
@@ -66,6 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--restarts" => restarts = Some(value("--restarts")?.parse()?),
             "--floor" => floor = Some(value("--floor")?.parse()?),
             "--cap" => cap_factor = value("--cap")?.parse()?,
+            "--seed" => seed = value("--seed")?.parse()?,
             "--verbose" => verbose = true,
             "--projected" => projected = true,
             "--clf-original" => clf_original = true,
@@ -113,7 +116,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let selection = select_components(
             1..=15,
-            &EmConfig::builder(1).build()?,
+            &EmConfig::builder(1).seed(seed).build()?,
             &data,
             2 * m,
             Criterion::Bic,
@@ -150,7 +153,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let gmr = selection.best_model.regression(m)?;
         for (slot, parts) in [(2, 0), (3, 3)] {
-            let mut builder = ClfConfig::builder().asymmetric_parts(parts);
+            let mut builder = ClfConfig::builder().asymmetric_parts(parts).seed(seed);
             if clf_original {
                 builder = builder.rho0(ORIGINAL_RHO0).kappa0(ORIGINAL_KAPPA0);
             }

@@ -1,6 +1,10 @@
 //! The L-BFGS minimiser behind both baselines: argmin's L-BFGS with a More-Thuente line
-//! search, wrapped so that a line-search failure keeps the best point reached instead of
-//! losing the run.
+//! search, wrapped so that
+//! - the first step of every run has length at most 1 in parameter space (argmin's first
+//!   direction is the negative gradient with a unit step: the objective is divided by the
+//!   gradient norm at the run's start when that exceeds 1);
+//! - a line-search failure keeps the best point reached, and the run restarts from it with a
+//!   fresh memory while that makes progress and the iteration budget lasts.
 
 use std::cell::RefCell;
 
@@ -45,8 +49,13 @@ pub(crate) struct Budget {
     pub(crate) tol_cost: f64,
 }
 
+/// At most this many runs (the first and its restarts).
+const MAX_RUNS: usize = 10;
+
 struct Problem<'a, O> {
     objective: &'a O,
+    /// The objective is divided by this (`>= 1`) for argmin; the cache holds unscaled values.
+    scale: f64,
     // argmin asks for the cost and the gradient separately, mostly at the same point: one
     // evaluation serves both. The best point seen survives a solver error.
     cache: &'a RefCell<Cache>,
@@ -96,7 +105,7 @@ impl<O: SmoothObjective> CostFunction for Problem<'_, O> {
 
     fn cost(&self, theta: &Vec<f64>) -> Result<f64, Error> {
         self.ensure(theta)?;
-        Ok(self.cache.borrow().value)
+        Ok(self.cache.borrow().value / self.scale)
     }
 }
 
@@ -106,7 +115,8 @@ impl<O: SmoothObjective> Gradient for Problem<'_, O> {
 
     fn gradient(&self, theta: &Vec<f64>) -> Result<Vec<f64>, Error> {
         self.ensure(theta)?;
-        Ok(self.cache.borrow().gradient.clone())
+        let cache = self.cache.borrow();
+        Ok(cache.gradient.iter().map(|g| g / self.scale).collect())
     }
 }
 
@@ -126,51 +136,81 @@ pub(crate) fn minimise<O: SmoothObjective>(
         best_value: f64::INFINITY,
         evaluations: 0,
     });
-    let problem = Problem {
-        objective,
-        cache: &cache,
-    };
-    problem
-        .ensure(&initial)
-        .map_err(|e| BaselineError::Solver {
-            stage,
-            source: e.into(),
-        })?;
-    if budget.max_iter == 0 {
-        let cache = cache.into_inner();
-        return Ok(Minimum {
-            parameters: cache.best_theta,
-            value: cache.best_value,
-            iterations: 0,
-            evaluations: cache.evaluations,
-            stop: Stop::MaxIterations,
-        });
-    }
     let solver_error = |e: Error| BaselineError::Solver {
         stage,
         source: e.into(),
     };
-    let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
-        .with_tolerance_grad(budget.tol_grad)
-        .map_err(solver_error)?
-        .with_tolerance_cost(budget.tol_cost)
-        .map_err(solver_error)?;
-    let result = Executor::new(problem, solver)
-        .configure(|state| state.param(initial).max_iters(budget.max_iter))
-        .timer(false)
-        .run();
-    let (iterations, stop) = match &result {
-        Ok(run) => {
-            let state = run.state();
-            let stop = match state.get_termination_reason() {
-                Some(TerminationReason::MaxItersReached) => Stop::MaxIterations,
-                _ => Stop::Converged,
-            };
-            (state.get_iter(), stop)
+    Problem {
+        objective,
+        scale: 1.0,
+        cache: &cache,
+    }
+    .ensure(&initial)
+    .map_err(solver_error)?;
+    let (mut iterations, mut stop) = (0, Stop::MaxIterations);
+    for _ in 0..MAX_RUNS {
+        let remaining = budget.max_iter - iterations;
+        if remaining == 0 {
+            stop = Stop::MaxIterations;
+            break;
         }
-        Err(_) => (0, Stop::LineSearchStalled),
-    };
-    drop(result);
+        let (start, start_value, gradient_norm) = {
+            let c = cache.borrow();
+            let g = (c.best_theta == c.theta).then(|| norm(&c.gradient));
+            (c.best_theta.clone(), c.best_value, g)
+        };
+        let gradient_norm = match gradient_norm {
+            Some(g) => g,
+            None => {
+                let problem = Problem {
+                    objective,
+                    scale: 1.0,
+                    cache: &cache,
+                };
+                problem.ensure(&start).map_err(solver_error)?;
+                norm(&cache.borrow().gradient)
+            }
+        };
+        if gradient_norm <= budget.tol_grad {
+            stop = Stop::Converged;
+            break;
+        }
+        let problem = Problem {
+            objective,
+            scale: gradient_norm.max(1.0),
+            cache: &cache,
+        };
+        let solver = LBFGS::new(MoreThuenteLineSearch::new(), 10)
+            .with_tolerance_grad(budget.tol_grad / problem.scale)
+            .map_err(solver_error)?
+            .with_tolerance_cost(budget.tol_cost / problem.scale)
+            .map_err(solver_error)?;
+        let result = Executor::new(problem, solver)
+            .configure(|state| state.param(start).max_iters(remaining))
+            .timer(false)
+            .run();
+        let (run_iterations, run_stop) = match &result {
+            Ok(run) => {
+                let state = run.state();
+                let stop = match state.get_termination_reason() {
+                    Some(TerminationReason::MaxItersReached) => Stop::MaxIterations,
+                    Some(TerminationReason::SolverExit(_)) => Stop::LineSearchStalled,
+                    _ => Stop::Converged,
+                };
+                (state.get_iter(), stop)
+            }
+            Err(_) => (0, Stop::LineSearchStalled),
+        };
+        drop(result);
+        // A failed line search still counts the iteration it failed in.
+        iterations = (iterations + run_iterations.max(1)).min(budget.max_iter);
+        stop = run_stop;
+        let improved =
+            cache.borrow().best_value < start_value - budget.tol_cost * start_value.abs().max(1.0);
+        if stop != Stop::LineSearchStalled || !improved {
+            break;
+        }
+    }
     let cache = cache.into_inner();
     Ok(Minimum {
         parameters: cache.best_theta,
@@ -179,6 +219,10 @@ pub(crate) fn minimise<O: SmoothObjective>(
         evaluations: cache.evaluations,
         stop,
     })
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|a| a * a).sum::<f64>().sqrt()
 }
 
 #[cfg(test)]
@@ -212,6 +256,34 @@ mod tests {
         );
         assert!((min.parameters[1] - 1.0).abs() < 1e-4);
         assert!(min.value < 1e-8);
+    }
+
+    /// `1e4 t^2`, undefined (NaN) beyond |t| = 10: an unscaled first step `-g` from t = 1
+    /// lands at t = -2e4.
+    struct SteepWell;
+
+    impl SmoothObjective for SteepWell {
+        fn evaluate(&self, t: &[f64], g: &mut [f64]) -> f64 {
+            if t[0].abs() > 10.0 {
+                g[0] = f64::NAN;
+                return f64::NAN;
+            }
+            g[0] = 2e4 * t[0];
+            1e4 * t[0] * t[0]
+        }
+    }
+
+    #[test]
+    fn a_steep_start_takes_a_bounded_first_step() {
+        let budget = Budget {
+            max_iter: 50,
+            tol_grad: 1e-8,
+            tol_cost: 1e-16,
+        };
+        let min = minimise(&SteepWell, vec![1.0], budget, "test").unwrap();
+        assert_eq!(min.stop, Stop::Converged, "{:?}", min.parameters);
+        // Converged to the gradient tolerance: |2e4 t| <= 1e-8.
+        assert!(min.parameters[0].abs() < 1e-11, "{:?}", min.parameters);
     }
 
     struct NotFinite;

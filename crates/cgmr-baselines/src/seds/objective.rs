@@ -6,16 +6,31 @@
 //!   `D D^T`, whose gradient is 0 (so it stays at its initial value, as the original, which
 //!   does not parametrise `Sigma_xdot xdot` for this objective).
 //!
-//! Both in the scaled coordinates of [`Parametrisation`].
+//! Both in the scaled coordinates of [`Parametrisation`], plus a safeguard that is 0 for
+//! every reasonably conditioned model: `w sum_k (max(0, ln cond C - ln 1e6))^2` over the
+//! position covariances `C = L L^T` and noise covariances `C = D D^T`. The objectives leave
+//! directions of these matrices that the data do not determine free; on LASA the MSE drove
+//! `Sigma_xx` to condition numbers of 1e13 (the regression's recomputed slope
+//! `Sigma_xdot x Sigma_xx^-1` then loses the strict constraint to rounding) and the
+//! likelihood left switched-off components with noise variances of 1e30 (the joint
+//! covariance no longer factorises).
 
 // Index loops mirror the matrix formulas of the gradients; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
 use super::Objective;
 use super::params::{CHOLESKY_FLOOR, Component, Layout, Parametrisation};
-use crate::linalg::{mat_vec, pack_gradient_log_diagonal, solve_lower, solve_lower_transposed};
+use crate::linalg::{
+    mat_mul_transposed, mat_vec, pack_gradient_log_diagonal, solve_lower, solve_lower_transposed,
+    symmetric_eigen,
+};
 use crate::optim::SmoothObjective;
 use crate::training::TrainingSet;
+
+/// Condition number of a covariance above which the safeguard acts.
+const CONDITION_LIMIT: f64 = 1e6;
+/// Weight of the safeguard, per squared natural log of the excess.
+const CONDITION_WEIGHT: f64 = 1.0;
 
 pub(super) struct SedsProblem {
     pub(super) param: Parametrisation,
@@ -182,11 +197,94 @@ impl SmoothObjective for SedsProblem {
     fn evaluate(&self, theta: &[f64], gradient: &mut [f64]) -> f64 {
         gradient.iter_mut().for_each(|g| *g = 0.0);
         let comps = self.param.decode(theta);
-        match self.objective {
+        let value = match self.objective {
             Objective::Likelihood => self.likelihood(&comps, gradient),
             Objective::Mse => self.mse(&comps, gradient),
+        };
+        let (m, lay) = (self.param.m, self.param.layout);
+        let mut penalty = 0.0;
+        let mut full = vec![0.0; m * m];
+        for (j, c) in comps.iter().enumerate() {
+            let gj = &mut gradient[j * lay.size..(j + 1) * lay.size];
+            for (factor, range) in [(&c.l, lay.l..lay.s), (&c.d, lay.d..lay.size)] {
+                let excess = condition_penalty(factor, m, &mut full);
+                if excess > 0.0 {
+                    penalty += excess;
+                    pack_gradient_log_diagonal(&full, factor, m, CHOLESKY_FLOOR, &mut gj[range]);
+                }
+            }
+        }
+        value + penalty
+    }
+}
+
+/// The safeguard for one covariance `C = F F^T` (`F` lower triangular): its value, and its
+/// gradient with respect to `F` in `gradient` (written only where the value is positive).
+///
+/// `ln cond C = ln lambda_max - ln lambda_min`, `d lambda_i = v_i^T dC v_i`, so with
+/// `e = ln cond - ln limit > 0` the gradient is `G = 2 w e (v_max v_max^T / lambda_max -
+/// v_min v_min^T / lambda_min)` with respect to `C`, `2 G F` with respect to `F`. The
+/// smallest eigenvalue is taken as the inverse of the largest of `C^-1 = F^-T F^-1`: from
+/// `C` itself it would carry an absolute rounding of `eps lambda_max`, all of it when `C` is
+/// as thin as the matrices this acts on.
+fn condition_penalty(factor: &[f64], m: usize, gradient: &mut [f64]) -> f64 {
+    let mut c = vec![0.0; m * m];
+    mat_mul_transposed(factor, factor, m, &mut c);
+    let (largest, v_max) = top_eigenpair(&c, m);
+    // F^-1 column by column, then C^-1 = F^-T F^-1.
+    let mut inverse = vec![0.0; m * m];
+    let (mut unit, mut column) = (vec![0.0; m], vec![0.0; m]);
+    for j in 0..m {
+        unit.iter_mut()
+            .enumerate()
+            .for_each(|(i, u)| *u = f64::from(u8::from(i == j)));
+        solve_lower(factor, &unit, m, &mut column);
+        for i in 0..m {
+            inverse[i * m + j] = column[i];
         }
     }
+    let mut c_inverse = vec![0.0; m * m];
+    for i in 0..m {
+        for j in 0..m {
+            c_inverse[i * m + j] = (0..m)
+                .map(|p| inverse[p * m + i] * inverse[p * m + j])
+                .sum();
+        }
+    }
+    let (inverse_largest, v_min) = top_eigenpair(&c_inverse, m);
+    let smallest = 1.0 / inverse_largest;
+    let excess = (largest / smallest).ln() - CONDITION_LIMIT.ln();
+    // A NaN excess (a degenerate factor) is no penalty: the objective itself is then NaN.
+    if !(excess > 0.0) {
+        return 0.0;
+    }
+    let scale = 2.0 * CONDITION_WEIGHT * excess;
+    let mut g = vec![0.0; m * m];
+    for i in 0..m {
+        for j in 0..m {
+            g[i * m + j] = scale * (v_max[i] * v_max[j] / largest - v_min[i] * v_min[j] / smallest);
+        }
+    }
+    for i in 0..m {
+        for j in 0..m {
+            gradient[i * m + j] = 2.0
+                * (0..m)
+                    .map(|p| g[i * m + p] * factor[p * m + j])
+                    .sum::<f64>();
+        }
+    }
+    CONDITION_WEIGHT * excess * excess
+}
+
+/// The largest eigenvalue of a symmetric matrix and its unit eigenvector.
+fn top_eigenpair(a: &[f64], m: usize) -> (f64, Vec<f64>) {
+    let mut values = vec![0.0; m];
+    let mut vectors = vec![0.0; m * m];
+    symmetric_eigen(a, m, &mut values, &mut vectors);
+    let top = (0..m)
+        .max_by(|&i, &j| values[i].total_cmp(&values[j]))
+        .unwrap_or(0);
+    (values[top], (0..m).map(|i| vectors[i * m + top]).collect())
 }
 
 /// Per-component sums over the samples for the gradient.
@@ -314,5 +412,44 @@ mod tests {
     fn mse_gradient_matches_central_differences() {
         check_gradient(Objective::Mse, 3);
         check_gradient(Objective::Mse, 1);
+    }
+
+    /// The conditioning safeguard: 0 for a round covariance, its gradient against central
+    /// differences where it acts (a thin position covariance, condition number ~1e9).
+    #[test]
+    fn condition_safeguard_acts_only_on_thin_covariances() {
+        let (problem, mut theta) = random_problem(Objective::Mse, 1);
+        let lay = problem.param.layout;
+        let mut grad = vec![0.0; theta.len()];
+        // L = [[e^0.1 + floor, 0], [0.2, e^-0.1 + floor]]: condition number ~2.
+        let mut full = vec![0.0; 4];
+        let round = [1.1, 0.0, 0.2, 0.9];
+        assert_eq!(condition_penalty(&round, 2, &mut full), 0.0);
+        // A thin one: L = [[0.05, 0], [5, 0.05]], condition number of L L^T ~1e8.
+        theta[lay.l] = 0.049f64.ln();
+        theta[lay.l + 1] = 5.0;
+        theta[lay.l + 2] = 0.049f64.ln();
+        let value = problem.evaluate(&theta, &mut grad);
+        let comps = problem.param.decode(&theta);
+        let penalty = condition_penalty(&comps[0].l, 2, &mut full);
+        assert!(penalty > 10.0 && value > penalty, "{penalty} {value}");
+        let mut scratch = vec![0.0; theta.len()];
+        for p in lay.l..lay.s {
+            // The smallest eigenvalue (2.5e-7 of entries ~25) carries a relative rounding
+            // of ~1e-8: a step of 1e-4 keeps its noise in the difference near 1e-4.
+            let h = 1e-4;
+            let (mut plus, mut minus) = (theta.clone(), theta.clone());
+            plus[p] += h;
+            minus[p] -= h;
+            let numeric = (problem.evaluate(&plus, &mut scratch)
+                - problem.evaluate(&minus, &mut scratch))
+                / (2.0 * h);
+            // Truncation (h^2 times the third derivative) ~1e-7 relative, noise ~1e-4.
+            assert!(
+                (numeric - grad[p]).abs() < 1e-3 * (1.0 + numeric.abs()),
+                "parameter {p}: analytic {} numeric {numeric}",
+                grad[p]
+            );
+        }
     }
 }
