@@ -9,7 +9,7 @@ use cgmr_baselines::{
     BaselineError, ClfConfig, ClfDmField, Correction, DEFAULT_KAPPA0_RELATIVE,
     DEFAULT_RHO0_RELATIVE, Wsaqf,
 };
-use cgmr_sim::{RolloutConfig, rollout};
+use cgmr_sim::{RolloutConfig, VectorField, rollout};
 use common::{curved_demos, em_mixture, random_starts, target_and_scales};
 use proptest::prelude::*;
 
@@ -63,6 +63,61 @@ proptest! {
             energy.gradient(&x, &mut g);
             prop_assert!(dx * g[0] + dy * g[1] > 0.0);
         }
+    }
+}
+
+/// The regression the CLF-DM properties correct.
+fn gmr() -> &'static cgmr_gmm::Gmr {
+    static GMR: OnceLock<cgmr_gmm::Gmr> = OnceLock::new();
+    GMR.get_or_init(|| {
+        em_mixture(&curved_demos([3.0, -2.0]), 3)
+            .regression(2)
+            .unwrap()
+    })
+}
+
+proptest! {
+    /// Wherever it is evaluated, the corrected field descends at least at the rate `rho`,
+    /// and with the per-step rescaling an Euler step of `dt` decreases `V` or moves along
+    /// its level set (the loop removed the component along the gradient).
+    #[test]
+    fn the_corrected_field_descends_at_rate_rho(
+        dx in magnitude(),
+        dy in magnitude(),
+        which in 0usize..2,
+    ) {
+        let (energy, correction) = &energies()[which];
+        let field = ClfDmField::new(gmr().clone(), energy.clone(), *correction).unwrap();
+        let t = energy.target();
+        let x = [t[0] + dx, t[1] + dy];
+        let mut scratch = field.scratch();
+        let mut v = [0.0f64; 2];
+        field.velocity(&x, &mut v, &mut scratch);
+        prop_assert!(v.iter().all(|a| a.is_finite()), "{:?}", v);
+        let mut g = [0.0; 2];
+        energy.gradient(&x, &mut g);
+        let g_norm = g[0].hypot(g[1]);
+        let rho = correction.rho(dx * dx + dy * dy, g_norm);
+        let vdot = g[0] * v[0] + g[1] * v[1];
+        // Rounding of the dot products, relative to the magnitudes of their terms.
+        let scale = g_norm * v[0].hypot(v[1]) + rho;
+        prop_assert!(vdot <= -rho + 1e-12 * scale, "Vdot {} rho {}", vdot, rho);
+
+        let dt = 0.002;
+        let stepped = field.clone().with_step_rescaling(dt).unwrap();
+        stepped.velocity(&x, &mut v, &mut scratch);
+        prop_assert!(v.iter().all(|a| a.is_finite()), "{:?}", v);
+        let next = [x[0] + dt * v[0], x[1] + dt * v[1]];
+        let along = (g[0] * v[0] + g[1] * v[1]).abs();
+        prop_assert!(
+            energy.value(&next) < energy.value(&x)
+                || along <= 1e-9 * g_norm * v[0].hypot(v[1])
+                || g_norm == 0.0,
+            "V {} -> {}, along {}",
+            energy.value(&x),
+            energy.value(&next),
+            along
+        );
     }
 }
 

@@ -263,7 +263,8 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    fn spiral_demos() -> Vec<Demonstration> {
+    /// Three demonstrations of an inward spiral (shared by the SEDS unit tests).
+    pub(super) fn spiral_demos() -> Vec<Demonstration> {
         (0..3)
             .map(|i| {
                 let times: Vec<f64> = (0..60).map(|j| j as f64 * 0.05).collect();

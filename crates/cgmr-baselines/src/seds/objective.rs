@@ -42,6 +42,16 @@ pub(super) struct SedsProblem {
     n: usize,
 }
 
+/// `z = L^-1 (x - mu)` for a component's position block (`diff` is scratch); returns
+/// `|z|^2`, the squared Mahalanobis distance.
+fn whiten_position(c: &Component, x: &[f64], diff: &mut [f64], z: &mut [f64]) -> f64 {
+    for ((d, x), mu) in diff.iter_mut().zip(x).zip(&c.mu) {
+        *d = x - mu;
+    }
+    solve_lower(&c.l, diff, diff.len(), z);
+    z.iter().map(|a| a * a).sum()
+}
+
 impl SedsProblem {
     pub(super) fn new(set: &TrainingSet, param: Parametrisation, objective: Objective) -> Self {
         SedsProblem {
@@ -67,16 +77,12 @@ impl SedsProblem {
             let x = &self.x[n * m..(n + 1) * m];
             let v = &self.v[n * m..(n + 1) * m];
             for (j, c) in comps.iter().enumerate() {
-                for i in 0..m {
-                    diff[i] = x[i] - c.mu[i];
-                }
-                solve_lower(&c.l, &diff, m, &mut z[j * m..(j + 1) * m]);
+                let zz = whiten_position(c, x, &mut diff, &mut z[j * m..(j + 1) * m]);
                 mat_vec(&c.a, x, m, &mut ax);
                 for i in 0..m {
                     e[i] = v[i] - ax[i];
                 }
                 solve_lower(&c.d, &e, m, &mut w[j * m..(j + 1) * m]);
-                let zz: f64 = z[j * m..(j + 1) * m].iter().map(|a| a * a).sum();
                 let ww: f64 = w[j * m..(j + 1) * m].iter().map(|a| a * a).sum();
                 ell[j] = c.log_prior
                     - 0.5 * (zz + ww)
@@ -143,11 +149,7 @@ impl SedsProblem {
             let x = &self.x[n * m..(n + 1) * m];
             let v = &self.v[n * m..(n + 1) * m];
             for (j, c) in comps.iter().enumerate() {
-                for i in 0..m {
-                    diff[i] = x[i] - c.mu[i];
-                }
-                solve_lower(&c.l, &diff, m, &mut z[j * m..(j + 1) * m]);
-                let zz: f64 = z[j * m..(j + 1) * m].iter().map(|a| a * a).sum();
+                let zz = whiten_position(c, x, &mut diff, &mut z[j * m..(j + 1) * m]);
                 logw[j] = c.log_prior - 0.5 * zz - c.l_log_det;
                 mat_vec(&c.a, x, m, &mut pred[j * m..(j + 1) * m]);
             }
@@ -255,7 +257,7 @@ fn condition_penalty(factor: &[f64], m: usize, gradient: &mut [f64]) -> f64 {
     let smallest = 1.0 / inverse_largest;
     let excess = (largest / smallest).ln() - CONDITION_LIMIT.ln();
     // A NaN excess (a degenerate factor) is no penalty: the objective itself is then NaN.
-    if !(excess > 0.0) {
+    if excess.is_nan() || excess <= 0.0 {
         return 0.0;
     }
     let scale = 2.0 * CONDITION_WEIGHT * excess;
@@ -343,29 +345,10 @@ impl Accumulators {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::spiral_demos;
     use super::*;
-    use cgmr_data::Demonstration;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    fn spiral_demos() -> Vec<Demonstration> {
-        (0..3)
-            .map(|i| {
-                let times: Vec<f64> = (0..60).map(|j| j as f64 * 0.05).collect();
-                let positions = times
-                    .iter()
-                    .flat_map(|t| {
-                        let s = (-1.2 * t).exp();
-                        [
-                            s * (8.0 + i as f64) * (1.5 * t).cos(),
-                            s * 6.0 * (1.5 * t).sin(),
-                        ]
-                    })
-                    .collect();
-                Demonstration::from_positions(times, positions, 2).unwrap()
-            })
-            .collect()
-    }
 
     fn random_problem(objective: Objective, k: usize) -> (SedsProblem, Vec<f64>) {
         let set = TrainingSet::from_demos(&spiral_demos()).unwrap();
