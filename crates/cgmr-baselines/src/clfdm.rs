@@ -7,8 +7,8 @@ use cgmr_sim::{GmrField, VectorField};
 use crate::BaselineError;
 use crate::clf::Wsaqf;
 
-/// The original's `rho0` (its demonstration and benchmark scripts): 1, a speed in the
-/// data's units, mm/s on LASA.
+/// The original's `rho0` (its demonstration script): 1, a speed in the data's units, mm/s
+/// on LASA.
 pub const ORIGINAL_RHO0: f64 = 1.0;
 /// The original's `kappa0`: 0.1, an inverse squared length in the data's units, per mm^2
 /// on LASA.

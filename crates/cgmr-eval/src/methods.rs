@@ -168,8 +168,9 @@ impl Method {
             }
             Method::SedsIiClf0 | Method::SedsIiClf3 => {
                 let parts = if self == Method::SedsIiClf0 { 0 } else { 3 };
-                // The original's correction: rho0 = 1 mm/s, kappa0 = 0.1 per mm^2 (its LASA
-                // scripts), without its optional per-step rescaling (they do not pass dt).
+                // The original's correction: rho0 = 1 mm/s, kappa0 = 0.1 per mm^2 (its
+                // demonstration script), without its optional per-step rescaling (the script
+                // does not pass dt).
                 let config = ClfConfig::builder()
                     .asymmetric_parts(parts)
                     .rho0(cgmr_baselines::ORIGINAL_RHO0)
