@@ -2,7 +2,7 @@
 //! motions, side by side on this machine, plus a reproduction check of each baseline.
 //!
 //! `cargo run -p cgmr-baselines --example lasa_timing [MOTION...]`; the data directory is
-//! `CGMR_LASA_DIR` or `../../../shared/datasets/lasa` from this crate.
+//! `CGMR_LASA_DIR` or the workspace cache `datasets/lasa/` (`cargo xtask fetch-lasa`).
 //!
 //! Every row's time covers the whole pipeline from demonstrations to a ready model: the BIC
 //! sweep (K = 1..15, EM) that all rows share, then SEDS or CLF optimisation for the
@@ -19,7 +19,7 @@ use cgmr_sim::{CgmrConfig, RolloutConfig, VectorField, rollout};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = match std::env::var_os("CGMR_LASA_DIR") {
         Some(d) => PathBuf::from(d),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/datasets/lasa"),
+        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../datasets/lasa"),
     };
     if !dir.is_dir() {
         eprintln!("LASA dataset not found (set CGMR_LASA_DIR); skipping lasa_timing");
