@@ -31,7 +31,7 @@ fn bench(c: &mut Criterion) {
             data.extend_from_slice(d.velocity(i));
         }
     }
-    let (em, _) = EmConfig::builder(5).build().unwrap().fit(&data, 4).unwrap();
+    let (em, _) = EmConfig::builder(5).build().unwrap().fit(4, &data).unwrap();
     let mut group = c.benchmark_group("learn");
     group.sample_size(10);
     for objective in [Objective::Likelihood, Objective::Mse] {
@@ -51,8 +51,8 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
     let config = ClfConfig::builder().asymmetric_parts(3).build().unwrap();
-    let (energy, _) = config.learn(&demos).unwrap();
-    let field = ClfDmField::new(em.regression(2).unwrap(), energy, config.correction()).unwrap();
+    let (energy, report) = config.learn(&demos).unwrap();
+    let field = ClfDmField::new(em.regression(2).unwrap(), energy, report.correction).unwrap();
     let mut scratch = field.scratch();
     let mut out = [0.0; 2];
     c.bench_function("clfdm_velocity_k5", |b| {

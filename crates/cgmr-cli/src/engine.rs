@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use cgmr::eval::{Trajectory as PathView, data_diagonal, dtw_path, grid_starts};
+use cgmr::eval::{ReproductionMetrics, data_diagonal, grid_starts};
 use cgmr::prelude::*;
 use serde::Serialize;
 
@@ -226,8 +226,6 @@ const GRID_TOLERANCE_FRACTION: f64 = 0.01;
 /// Evaluates `model` against `demos`: one reproduction from each start, and `per_side^m`
 /// grid starts over 3x the data's box (none for 0).
 ///
-/// TODO(merge): the per-reproduction metrics repeat the benchmark harness's private
-/// `reproduction_metrics` (cgmr-eval/src/harness.rs); it should be public in `cgmr-eval`.
 pub fn evaluate(
     model: &CgmrModel,
     demos: &[NamedDemonstration],
@@ -243,24 +241,15 @@ pub fn evaluate(
         model.velocities_along(demo.positions(), &mut predicted)?;
         all.add(demo.velocities(), &predicted)?;
         let trajectory = model.reproduce(demo.start(), config)?.trajectory;
-        // A diverged rollout ends on a non-finite sample: measure its finite part.
-        let finite = trajectory
-            .positions()
-            .chunks_exact(m)
-            .take_while(|p| p.iter().all(|v| v.is_finite()))
-            .count()
-            .max(1);
-        let demo_view = PathView::new(demo.positions(), m)?;
-        let reproduction = PathView::new(&trajectory.positions()[..finite * m], m)?;
-        let alignment = dtw_path(demo_view, reproduction)?;
+        let metrics = ReproductionMetrics::measure(demo, &trajectory, model.target())?;
         rows.push(DemoMetrics {
             demo: named.id.clone(),
-            area: alignment.area_between(demo_view, reproduction)?,
-            dtwd: alignment.distance(),
-            sea: swept_error_area(demo_view, reproduction)?,
-            velocity_error: velocity_error(demo.velocities(), &predicted, m)?,
+            area: metrics.area,
+            dtwd: metrics.dtwd,
+            sea: metrics.sea,
+            velocity_error: velocity_error(m, demo.velocities(), &predicted)?,
             converged: trajectory.converged(),
-            duration: trajectory.times()[finite - 1],
+            duration: metrics.duration,
         });
     }
     let grid = if per_side == 0 {

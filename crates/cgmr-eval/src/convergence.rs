@@ -7,29 +7,23 @@ use serde::{Deserialize, Serialize};
 /// How much larger than the data's bounding box the grid's box is, per side (protocol: 3x).
 pub const GRID_BOX_SCALE: f64 = 3.0;
 
+/// The most starts [`grid_starts`] makes (`per_side^dim`); the benchmark refuses larger
+/// grids before any work.
+pub const MAX_GRID_STARTS: usize = 1_000_000;
+
 /// `per_side^dim` start points on a regular grid (corners included) over the box of
 /// [`GRID_BOX_SCALE`] times the bounding box of every demonstrated position, centred on it.
 /// A degenerate side (all data at one coordinate) is widened to the box's largest side.
-/// Points are row-major, the last coordinate varying fastest. Empty for `per_side == 0` or
-/// no demonstrations.
+/// Points are row-major, the last coordinate varying fastest. Empty for `per_side == 0`, no
+/// demonstrations, or more than [`MAX_GRID_STARTS`] points.
 pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
-    let Some(first) = demos.first() else {
-        return Vec::new();
-    };
     if per_side == 0 {
         return Vec::new();
     }
-    let m = first.dim();
-    let mut lower = vec![f64::INFINITY; m];
-    let mut upper = vec![f64::NEG_INFINITY; m];
-    for demo in demos.iter().filter(|d| d.dim() == m) {
-        for i in 0..demo.len() {
-            for (d, x) in demo.position(i).iter().enumerate() {
-                lower[d] = lower[d].min(*x);
-                upper[d] = upper[d].max(*x);
-            }
-        }
-    }
+    let Some((lower, upper)) = bounding_box(demos) else {
+        return Vec::new();
+    };
+    let m = lower.len();
     let widest = lower
         .iter()
         .zip(&upper)
@@ -54,7 +48,9 @@ pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
                 .collect()
         })
         .collect();
-    let total = per_side.pow(m as u32);
+    let Some(total) = grid_size(per_side, m) else {
+        return Vec::new();
+    };
     (0..total)
         .map(|mut index| {
             let mut point = vec![0.0; m];
@@ -67,30 +63,45 @@ pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// `per_side^dim`, if it is at most [`MAX_GRID_STARTS`] (`None` otherwise: refuse such a
+/// grid before any work).
+pub fn grid_size(per_side: usize, dim: usize) -> Option<usize> {
+    u32::try_from(dim)
+        .ok()
+        .and_then(|d| per_side.checked_pow(d))
+        .filter(|&n| n <= MAX_GRID_STARTS)
+}
+
 /// The diagonal of the bounding box of every demonstrated position (0 for no data). The
 /// grid's arrival tolerance is a fraction of it: a fraction of each start's own distance
 /// would ask a start on the target itself to get within a fraction of zero.
 pub fn data_diagonal(demos: &[Demonstration]) -> f64 {
-    let Some(first) = demos.first() else {
+    let Some((lower, upper)) = bounding_box(demos) else {
         return 0.0;
     };
-    let m = first.dim();
-    let mut lower = vec![f64::INFINITY; m];
-    let mut upper = vec![f64::NEG_INFINITY; m];
-    for demo in demos.iter().filter(|d| d.dim() == m) {
-        for i in 0..demo.len() {
-            for (d, x) in demo.position(i).iter().enumerate() {
-                lower[d] = lower[d].min(*x);
-                upper[d] = upper[d].max(*x);
-            }
-        }
-    }
     lower
         .iter()
         .zip(&upper)
         .map(|(l, u)| (u - l) * (u - l))
         .sum::<f64>()
         .sqrt()
+}
+
+/// The per-coordinate minimum and maximum of every position of the demonstrations with the
+/// first one's dimension; `None` without demonstrations.
+fn bounding_box(demos: &[Demonstration]) -> Option<(Vec<f64>, Vec<f64>)> {
+    let m = demos.first()?.dim();
+    let mut lower = vec![f64::INFINITY; m];
+    let mut upper = vec![f64::NEG_INFINITY; m];
+    for demo in demos.iter().filter(|d| d.dim() == m) {
+        for p in demo.positions().chunks_exact(m) {
+            for ((lo, hi), x) in lower.iter_mut().zip(upper.iter_mut()).zip(p) {
+                *lo = lo.min(*x);
+                *hi = hi.max(*x);
+            }
+        }
+    }
+    Some((lower, upper))
 }
 
 /// Where a rollout from the grid that did not converge stopped.
@@ -215,6 +226,8 @@ mod tests {
     }
 
     proptest::proptest! {
+        #![proptest_config(cgmr_testkit::config(256))]
+
         /// Any data (zeros, ties, huge and tiny magnitudes): `n^2` finite starts whose
         /// first and last points are the scaled box's corners, centred on the data's box.
         #[test]
@@ -241,6 +254,14 @@ mod tests {
             }
             proptest::prop_assert!(data_diagonal(&[demo]).is_finite());
         }
+    }
+
+    #[test]
+    fn grids_are_bounded() {
+        assert_eq!(grid_size(1000, 2), Some(1_000_000));
+        assert_eq!(grid_size(101, 3), None);
+        assert_eq!(grid_size(usize::MAX, 2), None);
+        assert_eq!(grid_size(3, 0), Some(1));
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 mod common;
 
-use cgmr_gmm::{Criterion, EmConfig, GaussianMixture, Init, select_components};
+use cgmr_gmm::{Criterion, EmConfig, GaussianMixture, Init, SelectionConfig, select_components};
 use common::{four_in_4d, match_components, three_in_2d};
 
 fn assert_recovers(truth: &common::Truth, n: usize, seed: u64, mean_tol: f64) {
@@ -11,7 +11,7 @@ fn assert_recovers(truth: &common::Truth, n: usize, seed: u64, mean_tol: f64) {
         .seed(seed)
         .build()
         .unwrap();
-    let (model, report) = config.fit(&data, truth.dim).unwrap();
+    let (model, report) = config.fit(truth.dim, &data).unwrap();
     assert!(report.converged, "{report:?}");
     let d = truth.dim;
     let perm =
@@ -66,7 +66,7 @@ fn log_likelihood_never_decreases() {
                 .seed(seed)
                 .build()
                 .unwrap();
-            let (_, report) = config.fit(&data, truth.dim).unwrap();
+            let (_, report) = config.fit(truth.dim, &data).unwrap();
             assert!(report.reseeded.is_empty());
             assert!(report.lower_bound_history.len() >= 2);
             for pair in report.lower_bound_history.windows(2) {
@@ -89,7 +89,7 @@ fn log_likelihood_never_decreases() {
 fn report_matches_the_returned_model() {
     let truth = three_in_2d();
     let data = truth.sample(500, 5);
-    let (model, report) = EmConfig::builder(3).build().unwrap().fit(&data, 2).unwrap();
+    let (model, report) = EmConfig::builder(3).build().unwrap().fit(2, &data).unwrap();
     let ll = model.mean_log_likelihood(&data).unwrap();
     assert!((ll - report.mean_log_likelihood).abs() <= 1e-10 * ll.abs());
     assert_eq!(report.iterations, report.lower_bound_history.len());
@@ -104,12 +104,12 @@ fn fits_are_deterministic_and_restarts_only_help() {
     let truth = four_in_4d();
     let data = truth.sample(400, 6);
     let one = EmConfig::builder(6).seed(9).build().unwrap();
-    let (a, ra) = one.fit(&data, 4).unwrap();
-    let (b, rb) = one.fit(&data, 4).unwrap();
+    let (a, ra) = one.fit(4, &data).unwrap();
+    let (b, rb) = one.fit(4, &data).unwrap();
     assert_eq!(a, b);
     assert_eq!(ra, rb);
     let five = one.to_builder().n_init(5).build().unwrap();
-    let (_, r5) = five.fit(&data, 4).unwrap();
+    let (_, r5) = five.fit(4, &data).unwrap();
     // Restart 0 of the five is the single run, and the best lower bound wins.
     assert!(r5.lower_bound >= ra.lower_bound);
     assert!(r5.best_init < 5);
@@ -121,7 +121,7 @@ fn bic_picks_the_true_number_of_components() {
         let data = truth.sample(600, seed);
         let template = EmConfig::builder(1).seed(seed).n_init(2).build().unwrap();
         let selection =
-            select_components(1..=7, &template, &data, truth.dim, Criterion::Bic).unwrap();
+            select_components(1..=7, &template, truth.dim, &data, Criterion::Bic).unwrap();
         assert_eq!(
             selection.best_n_components,
             truth.weights.len(),
@@ -145,8 +145,8 @@ fn aic_never_picks_fewer_components_than_bic() {
     let truth = three_in_2d();
     let data = truth.sample(300, 10);
     let template = EmConfig::builder(1).seed(1).build().unwrap();
-    let bic = select_components(1..=6, &template, &data, 2, Criterion::Bic).unwrap();
-    let aic = select_components(1..=6, &template, &data, 2, Criterion::Aic).unwrap();
+    let bic = select_components(1..=6, &template, 2, &data, Criterion::Bic).unwrap();
+    let aic = select_components(1..=6, &template, 2, &data, Criterion::Aic).unwrap();
     for (b, a) in bic.scores.iter().zip(&aic.scores) {
         assert_eq!(
             b.mean_log_likelihood, a.mean_log_likelihood,
@@ -174,7 +174,7 @@ fn time_segments_follow_demonstrations() {
         })
         .build()
         .unwrap();
-    let (model, report) = config.fit(&data, 2).unwrap();
+    let (model, report) = config.fit(2, &data).unwrap();
     assert_eq!(report.best_init, 0);
     let mut xs: Vec<f64> = (0..3).map(|k| model.mean(k)[0]).collect();
     let sorted = {
@@ -195,7 +195,7 @@ fn time_segments_follow_demonstrations() {
         .seed(99)
         .build()
         .unwrap()
-        .fit(&data, 2)
+        .fit(2, &data)
         .unwrap();
     assert_eq!(again.0, model);
 }
@@ -204,7 +204,7 @@ fn time_segments_follow_demonstrations() {
 fn a_fitted_model_round_trips_through_a_file() {
     let truth = three_in_2d();
     let data = truth.sample(300, 11);
-    let (model, _) = EmConfig::builder(3).build().unwrap().fit(&data, 2).unwrap();
+    let (model, _) = EmConfig::builder(3).build().unwrap().fit(2, &data).unwrap();
     let dir = std::env::temp_dir().join(format!("cgmr-gmm-em-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("model.cgmr");
@@ -212,4 +212,79 @@ fn a_fitted_model_round_trips_through_a_file() {
     let back = GaussianMixture::load(&path).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
     assert_eq!(back, model);
+}
+
+#[test]
+fn standardised_selection_does_not_depend_on_the_units() {
+    // Issue 9: with reg_covar = 1e-6 in data units, data at a scale of 1e-9 look like one
+    // blob; standardised, every scale finds the three components.
+    let truth = three_in_2d();
+    let data = truth.sample(600, 12);
+    let scaled = |s: f64| data.iter().map(|v| v * s).collect::<Vec<f64>>();
+    let raw = EmConfig::builder(1).standardise(false).build().unwrap();
+    let tiny = select_components(1..=6, &raw, 2, &scaled(1e-9), Criterion::Bic).unwrap();
+    assert_eq!(tiny.best_n_components, 1, "{:?}", tiny.scores);
+    let standardised = EmConfig::builder(1).build().unwrap();
+    for s in [1e-9, 1.0, 1e6] {
+        let selection =
+            select_components(1..=6, &standardised, 2, &scaled(s), Criterion::Bic).unwrap();
+        assert_eq!(
+            selection.best_n_components, 3,
+            "scale {s}: {:?}",
+            selection.scores
+        );
+    }
+}
+
+#[test]
+fn selection_says_when_the_best_k_is_the_largest_tried() {
+    let truth = four_in_4d();
+    let data = truth.sample(400, 13);
+    let em = EmConfig::builder(1).seed(1).build().unwrap();
+    let short = select_components(1..=3, &em, 4, &data, Criterion::Bic).unwrap();
+    assert_eq!(short.best_n_components, 3);
+    assert!(short.best_at_upper_bound());
+    assert!(!short.stopped_early);
+    let wide = select_components(1..=8, &em, 4, &data, Criterion::Bic).unwrap();
+    assert_eq!(wide.best_n_components, 4);
+    assert!(!wide.best_at_upper_bound());
+}
+
+#[test]
+fn early_stopping_stops_after_the_criterion_rose_n_times() {
+    let truth = three_in_2d();
+    let data = truth.sample(600, 14);
+    let em = EmConfig::builder(1).seed(2).build().unwrap();
+    let full = select_components(1..=10, &em, 2, &data, Criterion::Bic).unwrap();
+    for rises in 1..=3 {
+        let config = SelectionConfig::builder()
+            .components(1..=10)
+            .stop_after_rises(Some(rises))
+            .build()
+            .unwrap();
+        let early = config.select(&em, 2, &data).unwrap();
+        // The fits are the same ones, so the scores are a prefix of the full sweep's.
+        assert_eq!(early.scores[..], full.scores[..early.scores.len()]);
+        let bic: Vec<f64> = early.scores.iter().map(|s| s.bic).collect();
+        if early.stopped_early {
+            // It stopped exactly when the last `rises` steps all went up.
+            let tail = &bic[bic.len() - rises - 1..];
+            assert!(tail.windows(2).all(|w| w[1] > w[0]), "{bic:?}");
+            assert!(early.scores.len() < 10);
+        } else {
+            assert_eq!(early.scores.len(), 10);
+        }
+        assert_eq!(early.best_n_components, 3);
+        // Past the true K = 3 the criterion rises at once: one rise is enough to stop.
+        if rises == 1 {
+            assert!(early.stopped_early && early.scores.len() == 4, "{bic:?}");
+        }
+    }
+    assert!(matches!(
+        SelectionConfig::builder().stop_after_rises(Some(0)).build(),
+        Err(cgmr_gmm::GmmError::InvalidConfig {
+            parameter: "stop_after_rises",
+            ..
+        })
+    ));
 }

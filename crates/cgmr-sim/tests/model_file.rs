@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use cgmr_core::{CoreError, RolloutConfig};
 use cgmr_data::Demonstration;
 use cgmr_data::synthetic::{Shape, SyntheticConfig};
+use cgmr_gmm::GmmError;
 use cgmr_region::RegionError;
 use cgmr_sim::{CgmrConfig, CgmrModel, SimError};
 
@@ -282,6 +283,11 @@ fn validation_failures_in_a_file_keep_their_cause() {
     assert!(matches!(
         CgmrModel::from_bytes(&replace(t_max, 1e300)),
         Err(SimError::OutOfRange { .. })
+    ));
+    let weight = model.gmr().weights()[0];
+    assert!(matches!(
+        CgmrModel::from_bytes(&replace(weight, weight + 0.5)),
+        Err(SimError::Gmm(GmmError::WeightsNotNormalised { .. }))
     ));
     let rate = model.gains().config().rate();
     assert!(matches!(

@@ -4,8 +4,8 @@
 use std::path::Path;
 
 use cgmr_contraction::GainConfigBuilder;
-use cgmr_gmm::Gmr;
 use cgmr_gmm::io::{self, ModelKind};
+use cgmr_gmm::{Gmr, GmrParameters};
 use cgmr_region::{AreaParts, DemonstrationArea};
 use serde::{Deserialize, Serialize};
 
@@ -15,16 +15,12 @@ use crate::SimError;
 /// The kind tag of C-GMR model files (see [`cgmr_gmm::io`]).
 pub const MODEL_KIND: ModelKind = ModelKind(*b"CGMR");
 
-/// What a model file stores: parameters only, the area and gain settings unvalidated
-/// (validated with typed errors by [`ModelParameters::validate`]); the gains and every
-/// derived quantity are recomputed.
-///
-/// The mixture is still validated inside the decoder (its errors arrive as
-/// [`cgmr_gmm::GmmError::Decode`] messages) until `cgmr_gmm::io` offers its raw parameters; then
-/// `gmr` becomes that raw type and `validate` builds it, with nothing else changing here.
+/// What a model file stores: parameters only, all unvalidated (the mixture, the gain
+/// settings, the area), validated with typed errors by [`ModelParameters::validate`]; the
+/// gains and every derived quantity are recomputed.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct ModelParameters {
-    gmr: Gmr,
+    gmr: GmrParameters,
     gain_config: GainConfigBuilder,
     area: AreaParts,
     target: Vec<f64>,
@@ -34,9 +30,10 @@ pub(crate) struct ModelParameters {
 impl ModelParameters {
     /// The model these parameters describe, or the typed reason they describe none.
     fn validate(self) -> Result<CgmrModel, SimError> {
+        let gmr = Gmr::from_parameters(self.gmr)?;
         let gain_config = self.gain_config.build()?;
         let area = DemonstrationArea::try_from(self.area)?;
-        CgmrModel::new(self.gmr, &gain_config, area, self.target, self.activation)
+        CgmrModel::new(gmr, &gain_config, area, self.target, self.activation)
     }
 }
 
@@ -53,7 +50,7 @@ impl From<CgmrModel> for ModelParameters {
             gain_config: GainConfigBuilder::from(m.gains.config().clone()),
             target: m.target().to_vec(),
             area: m.area.into(),
-            gmr: m.gmr,
+            gmr: m.gmr.into(),
             activation: m.activation,
         }
     }
@@ -74,10 +71,11 @@ impl CgmrModel {
     /// Decodes and revalidates a model; a corrupt or hostile file gives an error.
     ///
     /// # Errors
-    /// [`SimError::Gmm`] for a bad header, size, payload, mixture or trailing bytes; every
-    /// other inconsistency with its own typed cause, as [`CgmrModel::new`] reports it
-    /// ([`SimError::Contraction`], [`SimError::Region`], [`SimError::Core`],
-    /// [`SimError::OutOfRange`], ...).
+    /// [`SimError::Gmm`] for a bad header, size, payload or trailing bytes, or a mixture
+    /// that fails its own validation (its typed cause, e.g.
+    /// `GmmError::WeightsNotNormalised`); every other inconsistency with its own typed
+    /// cause, as [`CgmrModel::new`] reports it ([`SimError::Contraction`],
+    /// [`SimError::Region`], [`SimError::Core`], [`SimError::OutOfRange`], ...).
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, SimError> {
         io::from_bytes::<ModelParameters>(bytes, MODEL_KIND)?.validate()
     }

@@ -164,18 +164,17 @@ impl Method {
             }
             Method::SedsIiClf0 | Method::SedsIiClf3 => {
                 let parts = if self == Method::SedsIiClf0 { 0 } else { 3 };
-                // The original's units: its energy is `|x - x*|^2` in the data's units (mm^2
-                // on LASA) with `rho0 = 1` in those units per second. Our learned energy is
-                // normalised to `(|x - x*| / c)^2` (c the RMS distance to the target), so the
-                // same field needs `rho0 / c^2`.
-                let c = rms_distance(&fit.training_demos, &target);
+                // The original's correction: rho0 = 1 mm/s, kappa0 = 0.1 per mm^2 (its
+                // demonstration script), without its optional per-step rescaling (the script
+                // does not pass dt).
                 let config = ClfConfig::builder()
                     .asymmetric_parts(parts)
-                    .rho0(cgmr_baselines::DEFAULT_RHO0 / (c * c).max(f64::MIN_POSITIVE))
+                    .rho0(cgmr_baselines::ORIGINAL_RHO0)
+                    .kappa0(cgmr_baselines::ORIGINAL_KAPPA0)
                     .seed(seed)
                     .build()?;
                 let (energy, report) = config.learn(&fit.training_demos)?;
-                let field = ClfDmField::new(fit.model.gmr().clone(), energy, config.correction())?;
+                let field = ClfDmField::new(fit.model.gmr().clone(), energy, report.correction)?;
                 Ok(TrainedMethod {
                     method: self,
                     training_time: timings.selection + timings.regression + report.wall_time,
@@ -266,22 +265,6 @@ pub struct TrainedMethod {
     pub system: Box<dyn DynamicalSystem>,
     /// The C-GMR model behind the row, if it is one (for the figures).
     pub cgmr: Option<CgmrModel>,
-}
-
-/// Root-mean-square distance of the demonstrations' samples to `target`.
-fn rms_distance(demos: &[Demonstration], target: &[f64]) -> f64 {
-    let (mut sum, mut count) = (0.0, 0usize);
-    for demo in demos {
-        for p in demo.positions().chunks_exact(demo.dim()) {
-            sum += p
-                .iter()
-                .zip(target)
-                .map(|(x, t)| (x - t) * (x - t))
-                .sum::<f64>();
-            count += 1;
-        }
-    }
-    (sum / count.max(1) as f64).sqrt()
 }
 
 #[cfg(test)]
