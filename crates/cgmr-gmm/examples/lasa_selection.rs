@@ -70,7 +70,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for seed in 0..10 {
                 let em = EmConfig::builder(1)
                     .seed(seed)
-                    .standardise(standardise)
+                    .scaling(if standardise {
+                        cgmr_gmm::Scaling::PerDimension
+                    } else {
+                        cgmr_gmm::Scaling::None
+                    })
                     .build()?;
                 let (all, t_all) = timed(&full, &em, &rows)?;
                 tally.sweeps += 1;

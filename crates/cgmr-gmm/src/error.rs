@@ -109,6 +109,15 @@ pub enum GmmError {
         /// The constant dimension.
         dimension: usize,
     },
+    /// The groups of a [`Scaling::Groups`](crate::Scaling::Groups) are empty, hold an empty
+    /// group, or do not add up to the data's dimension.
+    #[error("scaling groups {groups:?} do not split the data's {dim} dimensions")]
+    InvalidScaling {
+        /// The group sizes given.
+        groups: Vec<usize>,
+        /// The data's dimension.
+        dim: usize,
+    },
     /// A per-dimension affine map has a scale that is zero or not finite, or an offset that
     /// is not finite.
     #[error("the affine map's {what} of dimension {dimension} is {value}")]

@@ -47,7 +47,7 @@ mod linalg;
 mod mixture;
 mod select;
 
-pub use em::{EmConfig, EmConfigBuilder, FitReport, Init, MAX_RESEEDS_PER_COMPONENT};
+pub use em::{EmConfig, EmConfigBuilder, FitReport, Init, MAX_RESEEDS_PER_COMPONENT, Scaling};
 pub use error::GmmError;
 pub use gmr::{Gmr, GmrParameters, GmrScratch};
 pub use io::ModelKind;

@@ -216,7 +216,7 @@ impl SelectionConfig {
         check_components_for(n, end)?;
         // The largest K is the one a time segmentation may be too short for.
         em.builder_with_components(end).build()?;
-        let prepared = Prepared::new(em.standardise(), dim, data)?;
+        let prepared = Prepared::new(em.scaling(), dim, data)?;
 
         let criterion = self.criterion;
         let ln_n = (n as f64).ln();
@@ -363,7 +363,7 @@ mod tests {
         let data = vec![2.0; 20];
         let template = EmConfig::builder(1)
             .reg_covar(0.0)
-            .standardise(false)
+            .scaling(crate::Scaling::None)
             .build()
             .unwrap();
         let err = select_components(1..=2, &template, 2, &data, Criterion::Bic).unwrap_err();

@@ -92,7 +92,7 @@ fn identical_samples_fit_thanks_to_reg_covar() {
     for k in 1..=4 {
         let config = EmConfig::builder(k)
             .reg_covar(1e-6)
-            .standardise(false)
+            .scaling(cgmr_gmm::Scaling::None)
             .build()
             .unwrap();
         let (model, report) = config.fit(3, &data).unwrap();
@@ -120,7 +120,7 @@ fn identical_samples_without_reg_covar_fail_clearly() {
     let data: Vec<f64> = std::iter::repeat_n([3.0, -1.0], 30).flatten().collect();
     let config = EmConfig::builder(2)
         .reg_covar(0.0)
-        .standardise(false)
+        .scaling(cgmr_gmm::Scaling::None)
         .build()
         .unwrap();
     let err = config.fit(2, &data).unwrap_err();

@@ -221,7 +221,10 @@ fn standardised_selection_does_not_depend_on_the_units() {
     let truth = three_in_2d();
     let data = truth.sample(600, 12);
     let scaled = |s: f64| data.iter().map(|v| v * s).collect::<Vec<f64>>();
-    let raw = EmConfig::builder(1).standardise(false).build().unwrap();
+    let raw = EmConfig::builder(1)
+        .scaling(cgmr_gmm::Scaling::None)
+        .build()
+        .unwrap();
     let tiny = select_components(1..=6, &raw, 2, &scaled(1e-9), Criterion::Bic).unwrap();
     assert_eq!(tiny.best_n_components, 1, "{:?}", tiny.scores);
     let standardised = EmConfig::builder(1).build().unwrap();

@@ -216,7 +216,7 @@ proptest! {
             any::<bool>(),
         ))
     ) {
-        let config = EmConfig::builder(k).seed(seed).standardise(standardise).build().unwrap();
+        let config = EmConfig::builder(k).seed(seed).scaling(if standardise { cgmr_gmm::Scaling::PerDimension } else { cgmr_gmm::Scaling::None }).build().unwrap();
         let (model, _) = config.fit(d, &data).unwrap();
         let loaded = GaussianMixture::from_bytes(&model.to_bytes().unwrap()).unwrap();
         prop_assert_eq!(&loaded, &model);

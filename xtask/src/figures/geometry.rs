@@ -18,7 +18,7 @@ pub(super) const STREAMLINE_SEEDS: usize = 15;
 pub(super) const STREAMLINE_STEPS: usize = 14;
 /// Polylines are thinned to points at least this fraction of the panel apart.
 pub(super) const THINNING: f64 = 1.0 / 500.0;
-/// Extra height above a [`fig9`] panel's data for the legend.
+/// Extra height above a [`fig9()`](super::fig9()) panel's data for the legend.
 const LEGEND_ROOM: f64 = 0.22;
 
 /// An axis-aligned box `[x0, x1] x [y0, y1]`.

@@ -1,10 +1,10 @@
 //! SVG figures of `cargo xtask bench-lasa` (paper section 3), one module per figure:
 //!
-//! - [`fig4`]: one panel per motion with the stabilised field's streamlines, the regions
+//! - [`fig4()`]: one panel per motion with the stabilised field's streamlines, the regions
 //!   `D_r` / `B_r` / `C_r`, the demonstrations, the reproductions and the target (Fig. 4).
 //! - [`quantile_bars`]: one bar per method at the median with a 10%-90% error bar, on a
 //!   linear or logarithmic axis (Fig. 5 and 8).
-//! - [`fig9`]: generalisation of one motion, (a) from many starts with the line style telling
+//! - [`fig9()`]: generalisation of one motion, (a) from many starts with the line style telling
 //!   whether the rollout ever was in `D_r`, (b) steered to another target (Fig. 9).
 //!
 //! Geometry (`geometry.rs`: extents, clipped and thinned polylines, region cells,
@@ -39,7 +39,7 @@ pub enum FigureError {
         /// What is empty.
         what: &'static str,
     },
-    /// A panel of [`fig4`] has no demonstration to frame it.
+    /// A panel of [`fig4()`] has no demonstration to frame it.
     #[error("panel {panel:?} has no demonstration")]
     NoDemonstrations {
         /// The panel's name.

@@ -262,7 +262,7 @@ fn compare_motion(
     let ours_at = |seed: u64| -> Result<Sweep, PeerError> {
         // scikit-learn's exact semantics: no standardisation, reg_covar in data units.
         let config = EmConfig::builder(1)
-            .standardise(false)
+            .scaling(cgmr_gmm::Scaling::None)
             .tol(settings.tol)
             .reg_covar(settings.reg_covar)
             .max_iter(settings.max_iter)

@@ -1,5 +1,6 @@
 //! EM settings: the validated configuration, its builder, and the report of a fit.
 
+use super::standardise::Scaling;
 use crate::GmmError;
 
 /// How the initial responsibilities are chosen.
@@ -23,16 +24,18 @@ pub enum Init {
 /// Validated EM settings; build one with [`EmConfig::builder`].
 ///
 /// Defaults: `tol = 1e-3`, `reg_covar = 1e-6`, `max_iter = 100`, `n_init = 1`, k-means
-/// initialisation (scikit-learn's values), seed 0, and standardisation on.
+/// initialisation (scikit-learn's values), seed 0, and [`Scaling::PerDimension`].
 ///
-/// **Standardisation** (on by default) fits on the data with every dimension shifted to
-/// mean 0 and scaled to standard deviation 1, then maps the mixture back exactly
+/// **Standardisation** (on by default, see [`Scaling`]) fits on the data with every
+/// dimension shifted to mean 0 and scaled to standard deviation 1 (or, with
+/// [`Scaling::Groups`], one scale per group of dimensions), then maps the mixture back exactly
 /// ([`GaussianMixture::map_affine`](crate::GaussianMixture::map_affine)). `reg_covar` then
 /// means a fraction of each dimension's variance and k-means weighs every dimension alike,
 /// so the fit does not depend on the data's units: data mapped by `x -> s x + o` (per
-/// dimension, any `s > 0`) gives the same mixture mapped the same way, up to rounding.
+/// dimension, any `s > 0`; per group for groups) gives the same mixture mapped the same way,
+/// up to rounding.
 /// That is why it is the default: a fixed `reg_covar` in data units swamps data at a scale
-/// of `1e-9` and is lost in data at `1e6`. Turned off, the fit is scikit-learn's
+/// of `1e-9` and is lost in data at `1e6`. With [`Scaling::None`] the fit is scikit-learn's
 /// `GaussianMixture(covariance_type="full")` step for step (`reg_covar` in data units), as
 /// a like-for-like comparison with it needs. The reported log-likelihoods are always those
 /// of the returned mixture on the data as given.
@@ -45,7 +48,7 @@ pub struct EmConfig {
     pub(super) n_init: usize,
     pub(super) seed: u64,
     pub(super) init: Init,
-    pub(super) standardise: bool,
+    pub(super) scaling: Scaling,
 }
 
 /// Builder of an [`EmConfig`]; nothing is checked until [`EmConfigBuilder::build`].
@@ -94,10 +97,10 @@ impl EmConfigBuilder {
         self
     }
 
-    /// Whether to fit on standardised data (see [`EmConfig`]); `true` by default, `false`
-    /// for scikit-learn's exact semantics.
-    pub fn standardise(mut self, standardise: bool) -> Self {
-        self.config.standardise = standardise;
+    /// How the data are scaled before fitting (see [`EmConfig`]): per dimension by default,
+    /// [`Scaling::None`] for scikit-learn's exact semantics.
+    pub fn scaling(mut self, scaling: Scaling) -> Self {
+        self.config.scaling = scaling;
         self
     }
 
@@ -201,7 +204,7 @@ impl EmConfig {
                 n_init: 1,
                 seed: 0,
                 init: Init::KMeans,
-                standardise: true,
+                scaling: Scaling::PerDimension,
             },
         }
     }
@@ -255,9 +258,9 @@ impl EmConfig {
         &self.init
     }
 
-    /// Whether the fit runs on standardised data.
-    pub fn standardise(&self) -> bool {
-        self.standardise
+    /// How the data are scaled before fitting.
+    pub fn scaling(&self) -> &Scaling {
+        &self.scaling
     }
 }
 

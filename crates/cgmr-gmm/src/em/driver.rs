@@ -6,7 +6,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::config::segment_total;
-use super::standardise::Standardisation;
+use super::standardise::{Scaling, Standardisation};
 use super::workspace::{Snapshot, Workspace};
 use super::{EmConfig, FitReport, Init};
 use crate::mixture::{check_components, check_dim};
@@ -23,16 +23,15 @@ impl<'a> Prepared<'a> {
     /// Prepares data already checked by [`validate_data`].
     ///
     /// # Errors
-    /// Those of [`Standardisation::of`] when `standardise` is set.
-    pub(crate) fn new(standardise: bool, dim: usize, data: &'a [f64]) -> Result<Self, GmmError> {
-        if !standardise {
+    /// Those of [`Standardisation::for_scaling`].
+    pub(crate) fn new(scaling: &Scaling, dim: usize, data: &'a [f64]) -> Result<Self, GmmError> {
+        let Some(standardisation) = Standardisation::for_scaling(scaling, dim, data)? else {
             return Ok(Prepared {
                 dim,
                 data: Cow::Borrowed(data),
                 standardisation: None,
             });
-        }
-        let standardisation = Standardisation::of(dim, data)?;
+        };
         Ok(Prepared {
             dim,
             data: Cow::Owned(standardisation.apply(data)),
@@ -90,12 +89,13 @@ impl EmConfig {
     /// [`GmmError::LengthMismatch`] (length not a multiple of `dim`), [`GmmError::NonFinite`]
     /// (NaN or infinite sample), [`GmmError::TooFewSamples`] (`n < K`),
     /// [`GmmError::TooManyComponents`], [`GmmError::SegmentLengthsMismatch`],
-    /// [`GmmError::ZeroVariance`] (standardising a constant dimension),
+    /// [`GmmError::InvalidScaling`], [`GmmError::ZeroVariance`] (standardising a constant
+    /// dimension or group),
     /// [`GmmError::CollapsedComponent`], [`GmmError::NumericalOverflow`].
     pub fn fit(&self, dim: usize, data: &[f64]) -> Result<(GaussianMixture, FitReport), GmmError> {
         let n = validate_data(dim, data)?;
         check_components_for(n, self.n_components)?;
-        let prepared = Prepared::new(self.standardise, dim, data)?;
+        let prepared = Prepared::new(&self.scaling, dim, data)?;
         let mut workspace = Workspace::new(n, dim, self.n_components);
         self.fit_prepared(&prepared, &mut workspace)
     }
@@ -305,7 +305,7 @@ mod tests {
     fn empty_component_is_reseeded_not_nan() {
         // Identical samples: k-means leaves components empty; reg_covar keeps them usable.
         let data = vec![1.5; 12];
-        let config = EmConfig::builder(3).standardise(false).build().unwrap();
+        let config = EmConfig::builder(3).scaling(Scaling::None).build().unwrap();
         let (model, report) = config.fit(2, &data).unwrap();
         assert!(!report.reseeded.is_empty());
         assert!(report.mean_log_likelihood.is_finite());
@@ -326,7 +326,7 @@ mod tests {
         let data = vec![1.5; 12];
         let err = EmConfig::builder(2)
             .reg_covar(0.0)
-            .standardise(false)
+            .scaling(Scaling::None)
             .build()
             .unwrap()
             .fit(2, &data)

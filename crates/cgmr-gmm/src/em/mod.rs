@@ -44,5 +44,6 @@ mod workspace;
 
 pub use config::{EmConfig, EmConfigBuilder, FitReport, Init};
 pub(crate) use driver::{Prepared, check_components_for, validate_data};
+pub use standardise::Scaling;
 pub use workspace::MAX_RESEEDS_PER_COMPONENT;
 pub(crate) use workspace::Workspace;
