@@ -71,7 +71,7 @@ impl Standardisation {
             let group = first..first + size;
             let rms =
                 (s.std[group.clone()].iter().map(|v| v * v).sum::<f64>() / size as f64).sqrt();
-            if !(rms > 0.0) {
+            if rms.is_nan() || rms <= 0.0 {
                 return Err(GmmError::ZeroVariance { dimension: first });
             }
             s.std[group].iter_mut().for_each(|v| *v = rms);
