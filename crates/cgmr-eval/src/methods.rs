@@ -13,7 +13,7 @@ use cgmr_contraction::{GainConfig, GainRule, Measure};
 use cgmr_core::{DynamicalSystem, FieldSystem};
 use cgmr_data::Demonstration;
 use cgmr_gmm::EmConfig;
-use cgmr_sim::{CgmrConfig, CgmrModel, DEFAULT_RATE, GmrField, LearnReport, SimError};
+use cgmr_sim::{CgmrConfig, CgmrModel, GmrField, LearnReport, SimError};
 
 use crate::{BenchError, RowError};
 
@@ -124,7 +124,8 @@ impl Method {
             }),
             Method::Cgmr => {
                 let start = Instant::now();
-                let gain = GainConfig::builder(DEFAULT_RATE)
+                // The rate the shared fit derived from the demonstrations' time scale.
+                let gain = GainConfig::builder(fit.model.gains().config().rate())
                     .measure(Measure::LInf)
                     .rule(GainRule::PAPER_DEFAULT)
                     .build()
@@ -137,6 +138,7 @@ impl Method {
                     fit.model.area().clone(),
                     fit.model.target().to_vec(),
                     activation,
+                    fit.model.scales().clone(),
                 )?;
                 Ok(TrainedMethod {
                     method: self,

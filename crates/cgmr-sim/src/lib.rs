@@ -15,7 +15,7 @@
 //!
 //! ```
 //! use cgmr_data::Demonstration;
-//! use cgmr_sim::{CgmrConfig, RolloutConfig};
+//! use cgmr_sim::CgmrConfig;
 //!
 //! // Three demonstrations of a curved approach to the origin, made up here.
 //! let demos: Vec<Demonstration> = (0..3)
@@ -34,12 +34,16 @@
 //!
 //! let config = CgmrConfig::builder().components(1..=4).build()?;
 //! let (model, report) = config.learn(&demos)?;
-//! assert!(report.certified_rate >= 1.0);
+//! // The rate is derived from the demonstrations' duration (1.99 s): 5 / 1.99 s.
+//! assert!(report.certified_rate >= 2.5);
 //!
-//! let rollout = model.rollout(&[10.0, 5.0], &RolloutConfig::default())?;
+//! // The default step comes from the demonstrations' sampling: half of 10 ms.
+//! let settings = model.rollout_config();
+//! assert!((settings.dt() - 0.005).abs() < 1e-12);
+//! let rollout = model.rollout(&[10.0, 5.0], &settings)?;
 //! assert!(rollout.trajectory.converged());
 //! // From far away too: the controller is on outside the demonstration area.
-//! assert!(model.rollout(&[-300.0, 800.0], &RolloutConfig::default())?.trajectory.converged());
+//! assert!(model.rollout(&[-300.0, 800.0], &settings)?.trajectory.converged());
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
@@ -48,6 +52,7 @@ mod error;
 mod field;
 mod learn;
 mod model;
+mod scales;
 mod system;
 
 pub use error::SimError;
@@ -58,9 +63,8 @@ pub use cgmr_core::{
     DEFAULT_FIELD_TIME_CAP, Integrator, Outcome, RolloutConfig, RolloutConfigBuilder, Stepper,
     Tolerance, Trajectory, VectorField, rollout,
 };
-pub use learn::{
-    CgmrConfig, CgmrConfigBuilder, DEFAULT_GAMMA, DEFAULT_RATE, LearnReport, StageTimings,
-};
+pub use learn::{CgmrConfig, CgmrConfigBuilder, LearnReport, StageTimings};
 pub use model::{
     Activation, CgmrModel, CgmrRollout, CgmrScratch, ContractedField, MODEL_KIND, SteadyStateField,
 };
+pub use scales::{DT_PER_SAMPLE_INTERVAL, GAMMA_PER_TIME_SCALE, RATE_PER_TIME_SCALE, Scales};

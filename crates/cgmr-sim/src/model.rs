@@ -12,6 +12,7 @@ use cgmr_core::{
 };
 
 use crate::SimError;
+use crate::scales::Scales;
 
 /// The kind tag of C-GMR model files (see [`cgmr_gmm::io`]).
 pub const MODEL_KIND: ModelKind = ModelKind(*b"CGMR");
@@ -72,6 +73,7 @@ pub struct CgmrModel {
     area: DemonstrationArea,
     target: Vec<f64>,
     activation: Activation,
+    scales: Scales,
     /// `A^k x* + b^k`, `K x m`.
     target_offsets: Vec<f64>,
     /// Largest `|diagonal|` of any `A^k` or `A^k + U^k`: explicit Euler contracts for steps
@@ -89,12 +91,20 @@ struct ModelParameters {
     area: DemonstrationArea,
     target: Vec<f64>,
     activation: Activation,
+    scales: Scales,
 }
 
 impl TryFrom<ModelParameters> for CgmrModel {
     type Error = SimError;
     fn try_from(p: ModelParameters) -> Result<Self, SimError> {
-        CgmrModel::new(p.gmr, &p.gain_config, p.area, p.target, p.activation)
+        CgmrModel::new(
+            p.gmr,
+            &p.gain_config,
+            p.area,
+            p.target,
+            p.activation,
+            p.scales,
+        )
     }
 }
 
@@ -106,6 +116,7 @@ impl From<CgmrModel> for ModelParameters {
             area: m.area,
             target: m.target,
             activation: m.activation,
+            scales: m.scales,
         }
     }
 }
@@ -149,7 +160,7 @@ impl CgmrModel {
     /// # Errors
     /// [`CoreError::DimensionMismatch`] if the GMR is not a field (`input != output`), or the
     /// target or area do not match it; [`SimError::Contraction`] if the gains cannot be
-    /// computed; [`CoreError::InvalidParameter`] for a bad activation setting;
+    /// computed; [`CoreError::InvalidParameter`] for a bad activation setting or scale;
     /// [`CoreError::NonFinite`] for a non-finite target.
     pub fn new(
         gmr: Gmr,
@@ -157,6 +168,7 @@ impl CgmrModel {
         area: DemonstrationArea,
         target: Vec<f64>,
         activation: Activation,
+        scales: Scales,
     ) -> Result<Self, SimError> {
         let m = gmr.input_dim();
         if gmr.output_dim() != m {
@@ -174,6 +186,7 @@ impl CgmrModel {
         }
         check_point("target", &target, m)?;
         activation.validate()?;
+        scales.validate(m)?;
         let k_count = gmr.n_components();
         let gains = compute_gains(gain_config, gmr.slopes(), m, k_count)?;
         let mut stiffness: f64 = 0.0;
@@ -191,6 +204,7 @@ impl CgmrModel {
             area,
             target: Vec::new(),
             activation,
+            scales,
             target_offsets: vec![0.0; k_count * m],
             stiffness,
             packed2: Vec::new(),
@@ -266,6 +280,17 @@ impl CgmrModel {
     /// The activation settings.
     pub fn activation(&self) -> &Activation {
         &self.activation
+    }
+
+    /// The scales of the demonstrations the model was learned from.
+    pub fn scales(&self) -> &Scales {
+        &self.scales
+    }
+
+    /// The default rollout settings for this model: the step from the demonstrations'
+    /// sampling ([`Scales::rollout_dt`]), the other settings as [`RolloutConfig::default`].
+    pub fn rollout_config(&self) -> RolloutConfig {
+        self.scales.rollout_config()
     }
 
     /// The largest step for which explicit Euler on the contracted field (`omega = 1`)

@@ -5,7 +5,8 @@ use cgmr_contraction::{GainConfig, GainRule, Measure};
 use cgmr_gmm::GaussianMixture;
 use cgmr_region::DemonstrationArea;
 use cgmr_sim::{
-    Activation, CgmrModel, Integrator, Outcome, RolloutConfig, Tolerance, VectorField, rollout,
+    Activation, CgmrModel, Integrator, Outcome, RolloutConfig, Scales, Tolerance, VectorField,
+    rollout,
 };
 use proptest::prelude::*;
 
@@ -123,7 +124,17 @@ fn build(s: &Setup) -> CgmrModel {
         ball_fraction: 0.15,
         stall_speed: None,
     };
-    CgmrModel::new(gmr, &gain, area, target, activation).unwrap()
+    // A hand-built model has no demonstrations: scales stated here (the rollouts below
+    // pass their step explicitly).
+    let scales = Scales::new(
+        s.t_max / 2.0,
+        0.004,
+        0.002,
+        vec![-s.scale; s.m],
+        vec![s.scale; s.m],
+    )
+    .unwrap();
+    CgmrModel::new(gmr, &gain, area, target, activation, scales).unwrap()
 }
 
 fn start_of(s: &Setup, model: &CgmrModel) -> Vec<f64> {

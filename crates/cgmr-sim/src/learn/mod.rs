@@ -1,0 +1,152 @@
+//! Learning a C-GMR model from demonstrations in one call.
+//!
+//! `config.rs` holds the settings, `selection.rs` the scale-free component sweep,
+//! `report.rs` what learning reports; the defaults with units come from
+//! [`Scales`](crate::Scales).
+
+mod config;
+mod report;
+mod selection;
+
+use std::time::Instant;
+
+use cgmr_data::Demonstration;
+use cgmr_gmm::{EmConfig, Init};
+use cgmr_region::DemonstrationArea;
+
+pub use config::{CgmrConfig, CgmrConfigBuilder};
+pub use report::{LearnReport, StageTimings};
+
+use crate::SimError;
+use crate::model::{Activation, CgmrModel};
+use crate::scales::{Scales, median};
+
+impl CgmrConfig {
+    /// Learns a model from demonstrations: measure their scales, subsample, fit mixtures
+    /// over the component range on standardised data and keep the best by the criterion,
+    /// condition on position, build the demonstration area, compute the gains.
+    ///
+    /// # Errors
+    /// [`SimError::NoDemonstrations`], [`SimError::DemonstrationDimension`],
+    /// [`SimError::Data`] (subsampling), [`SimError::Gmm`] (too few samples for the largest
+    /// `K`, a fit that fails), [`SimError::Region`], [`SimError::Contraction`],
+    /// [`CoreError::DimensionMismatch`](cgmr_core::CoreError::DimensionMismatch) for a
+    /// target of the wrong dimension, [`CoreError::InvalidParameter`](cgmr_core::CoreError)
+    /// for a derived scale or rate that is not finite (time stamps near the limits of
+    /// `f64`).
+    pub fn learn(&self, demos: &[Demonstration]) -> Result<(CgmrModel, LearnReport), SimError> {
+        let start = Instant::now();
+        let first = demos.first().ok_or(SimError::NoDemonstrations)?;
+        let m = first.dim();
+        if let Some((index, d)) = demos.iter().enumerate().find(|(_, d)| d.dim() != m) {
+            return Err(SimError::DemonstrationDimension {
+                index,
+                actual: d.dim(),
+                expected: m,
+            });
+        }
+        let scales = Scales::from_demonstrations(demos, self.time_scale, self.rollout_dt)?;
+        let rate = self.rate.unwrap_or_else(|| scales.default_rate());
+        let gain = self.gain_config(rate)?;
+        let training = demos
+            .iter()
+            .map(|d| d.subsample(self.subsample))
+            .collect::<Result<Vec<_>, _>>()?;
+        // TODO(data merge): the joint (x, xdot) matrix from cgmr-data's one function.
+        let n: usize = training.iter().map(Demonstration::len).sum();
+        let mut data = Vec::with_capacity(n * 2 * m);
+        let mut positions = Vec::with_capacity(n * m);
+        let mut speeds = Vec::with_capacity(n);
+        for demo in &training {
+            for i in 0..demo.len() {
+                data.extend_from_slice(demo.position(i));
+                data.extend_from_slice(demo.velocity(i));
+                positions.extend_from_slice(demo.position(i));
+                speeds.push(demo.velocity(i).iter().map(|v| v * v).sum::<f64>().sqrt());
+            }
+        }
+        let em = match &self.em {
+            Some(em) => em.clone(),
+            None => EmConfig::builder(1).build()?,
+        };
+        let em = if self.time_based_init {
+            let lengths = training.iter().map(Demonstration::len).collect();
+            em.to_builder()
+                .init(Init::TimeSegments { lengths })
+                .build()?
+        } else {
+            em
+        };
+
+        let selection_start = Instant::now();
+        let sweep = selection::sweep(
+            self.components.clone(),
+            &em,
+            &data,
+            2 * m,
+            m,
+            self.criterion,
+            self.early_stop,
+        )?;
+        let selection_time = selection_start.elapsed();
+        let n_components = sweep.best_model.n_components();
+        let largest_tried = sweep.scores.last().map_or(n_components, |s| s.n_components);
+
+        let regression_start = Instant::now();
+        let gmr = sweep.best_model.regression(m)?;
+        let regression_time = regression_start.elapsed();
+
+        let area_start = Instant::now();
+        let area = DemonstrationArea::from_training(&gmr, &positions, self.alpha)?;
+        let area_time = area_start.elapsed();
+
+        let target = match &self.target {
+            Some(t) => t.clone(),
+            None => {
+                let mut t = vec![0.0; m];
+                for demo in demos {
+                    for (ti, e) in t.iter_mut().zip(demo.end()) {
+                        *ti += e / demos.len() as f64;
+                    }
+                }
+                t
+            }
+        };
+        let longest = demos
+            .iter()
+            .map(Demonstration::duration)
+            .fold(0.0, f64::max);
+        let stall_speed = self.stall_fraction.map(|f| f * median(&mut speeds));
+        let activation = Activation {
+            gamma: self.gamma.unwrap_or_else(|| scales.default_gamma()),
+            t_max: self.t_max_factor * longest,
+            ball_fraction: self.ball_fraction,
+            stall_speed: stall_speed.filter(|s| *s > 0.0),
+        };
+
+        let gains_start = Instant::now();
+        let model = CgmrModel::new(gmr, &gain, area, target, activation, scales)?;
+        let gains_time = gains_start.elapsed();
+
+        let report = LearnReport {
+            n_components,
+            scores: sweep.scores,
+            largest_tried,
+            // A range of one K is the user's choice, not a selection.
+            best_is_largest_tried: n_components == largest_tried
+                && largest_tried > *self.components.start(),
+            stopped_early: sweep.stopped_early,
+            n_samples: n,
+            rate,
+            certified_rate: model.certified_rate(),
+            timings: StageTimings {
+                selection: selection_time,
+                regression: regression_time,
+                area: area_time,
+                gains: gains_time,
+                total: start.elapsed(),
+            },
+        };
+        Ok((model, report))
+    }
+}
