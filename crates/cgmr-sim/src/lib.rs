@@ -9,7 +9,9 @@
 //! field (1), `U^k` are diagonal gains certified by `max_k mu(A^k + U^k) <= -rate`
 //! (`cgmr-contraction`), and `omega` follows the activation law (7): it tracks `c(x)` (0 in
 //! the demonstration area `D_r`, 1 elsewhere; `cgmr-region`) until `t_max`, and is 1 from
-//! then on. [`VectorField`] is the interface shared with the plain GMR and the baselines;
+//! then on. Every default with units (the rate, `gamma`, the rollout step) is derived
+//! from the demonstrations' own time scale and sampling ([`Scales`], stored in the model).
+//! [`VectorField`] is the interface shared with the plain GMR and the baselines;
 //! [`rollout`] and [`Stepper`] integrate any of them (explicit Euler or RK4), allocation-free
 //! per step.
 //!

@@ -150,3 +150,89 @@ impl CgmrConfig {
         Ok((model, report))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Three curved approaches to the origin, 100 samples over 2 s, with a measurement
+    /// noise of about 0.05 (so that BIC stops improving at some `K`).
+    fn demos() -> Vec<Demonstration> {
+        (0..3)
+            .map(|i| {
+                let times: Vec<f64> = (0..100).map(|j| j as f64 * 0.02).collect();
+                let positions = times
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(j, t)| {
+                        let s = (-2.0 * t).exp();
+                        let noise = 0.1 * ((j as f64 * 0.618_034 + i as f64 * 0.3).fract() - 0.5);
+                        [
+                            10.0 * s + i as f64 + noise,
+                            5.0 * s * (2.0 * t).cos() - noise,
+                        ]
+                    })
+                    .collect();
+                Demonstration::from_positions(times, positions, 2).unwrap()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_report_says_when_the_best_k_is_the_largest_tried() {
+        let demos = demos();
+        let learn = |config: CgmrConfig| config.learn(&demos).unwrap().1;
+        // These curves need more than two components: the top of 1..=2 wins.
+        let narrow = learn(CgmrConfig::builder().components(1..=2).build().unwrap());
+        assert_eq!((narrow.n_components, narrow.largest_tried), (2, 2));
+        assert!(narrow.best_is_largest_tried && !narrow.stopped_early);
+        let warning = narrow.selection_warning().unwrap();
+        assert!(warning.contains("(2) is the largest tried") && warning.contains("1..=4"));
+        // A single K is the user's choice, not a selection.
+        let fixed = learn(CgmrConfig::builder().components(2..=2).build().unwrap());
+        assert!(!fixed.best_is_largest_tried && fixed.selection_warning().is_none());
+        // Early stopping: the sweep ends one K past the best.
+        let wide = learn(CgmrConfig::builder().components(1..=12).build().unwrap());
+        let stopped = learn(
+            CgmrConfig::builder()
+                .components(1..=12)
+                .early_stop(Some(1))
+                .build()
+                .unwrap(),
+        );
+        assert!(stopped.n_components < 12 && stopped.stopped_early);
+        assert_eq!(stopped.largest_tried, stopped.scores.len());
+        assert!(stopped.scores.len() <= wide.scores.len());
+        assert!(!stopped.best_is_largest_tried);
+    }
+
+    #[test]
+    fn derived_and_explicit_scales() {
+        let demos = demos();
+        let (model, report) = CgmrConfig::default().learn(&demos).unwrap();
+        let s = model.scales();
+        // Durations 1.98 s; intervals 0.02 s up to rounding of j * 0.02.
+        assert!((s.time - 1.98).abs() < 1e-12);
+        assert!((s.rollout_dt - 0.01).abs() < 1e-12);
+        assert!((report.rate - 5.0 / 1.98).abs() < 1e-12);
+        assert!((model.activation().gamma - 50.0 / 1.98).abs() < 1e-12);
+        assert!(report.certified_rate >= report.rate);
+        let explicit = CgmrConfig::builder()
+            .rate(0.3)
+            .gamma(7.0)
+            .rollout_dt(0.001)
+            .build()
+            .unwrap();
+        let (model, report) = explicit.learn(&demos).unwrap();
+        assert_eq!((report.rate, model.activation().gamma), (0.3, 7.0));
+        assert_eq!(model.rollout_config().dt(), 0.001);
+        // A time scale of its own: the rates follow it.
+        let (model, report) = CgmrConfig::builder()
+            .time_scale(10.0)
+            .build()
+            .unwrap()
+            .learn(&demos)
+            .unwrap();
+        assert_eq!((report.rate, model.activation().gamma), (0.5, 5.0));
+    }
+}

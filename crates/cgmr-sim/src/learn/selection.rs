@@ -1,7 +1,12 @@
-//! The component sweep, made scale-free: every dimension of the joint `(x, xdot)` data is
-//! standardised before EM (so `reg_covar` and the k-means initialisation are relative to
-//! each dimension's spread), and the sweep may stop once the criterion has stopped
-//! improving.
+//! The component sweep, made scale-free: the joint `(x, xdot)` data are centred and
+//! scaled before EM, positions by their RMS spread and velocities by theirs (so `reg_covar`
+//! and the k-means initialisation are relative to the data's spread), and the sweep may
+//! stop once the criterion has stopped improving.
+//!
+//! One scale per block rather than per dimension keeps the geometry of the positions (a
+//! thin motion is not stretched into a round one before k-means); on LASA it keeps the
+//! benchmark within 1-2% of the unscaled fit, where per-dimension scaling moved the median
+//! area by 5-7% (`docs/benchmark.md`).
 //!
 //! TODO(gmm merge): `cgmr-gmm` is adding both as options of `EmConfig` and
 //! `select_components`; this module then reduces to a call.
@@ -23,16 +28,16 @@ pub(crate) struct Sweep {
     pub stopped_early: bool,
 }
 
-/// Per-dimension centring and scaling of `n x dim` row-major data.
+/// Centring and scaling of `n x dim` row-major data.
 struct Standardisation {
     mean: Vec<f64>,
     scale: Vec<f64>,
 }
 
 impl Standardisation {
-    /// Means and standard deviations of each column. A column without spread (a constant
-    /// coordinate) takes the largest spread of its block (positions `0..block`, velocities
-    /// `block..`), or 1 if the whole block is constant, so it never divides by zero.
+    /// The mean of each column, and for the positions (columns `0..block`) and the
+    /// velocities (`block..`) each the RMS of their columns' standard deviations (1 for a
+    /// block without any spread, so it never divides by zero).
     ///
     /// # Errors
     /// [`CoreError::NonFinite`] if a spread overflows (values near the limits of `f64`).
@@ -76,14 +81,15 @@ impl Standardisation {
             }
             .into());
         }
-        let largest =
-            |range: std::ops::Range<usize>| scale[range].iter().copied().fold(0.0, f64::max);
-        let fallback = [largest(0..block.min(dim)), largest(block.min(dim)..dim)];
+        let b = block.min(dim);
+        let rms = |range: std::ops::Range<usize>| {
+            let len = range.len().max(1) as f64;
+            let r = scale[range].iter().map(|s| s * s / len).sum::<f64>().sqrt();
+            if r > 0.0 { r } else { 1.0 }
+        };
+        let (positions, velocities) = (rms(0..b), rms(b..dim));
         for (d, s) in scale.iter_mut().enumerate() {
-            if *s == 0.0 {
-                let f = fallback[usize::from(d >= block)];
-                *s = if f > 0.0 { f } else { 1.0 };
-            }
+            *s = if d < b { positions } else { velocities };
         }
         Ok(Standardisation { mean, scale })
     }
@@ -205,13 +211,14 @@ mod tests {
 
     #[test]
     fn standardisation_round_trips_and_handles_constant_columns() {
-        // Columns: spread 2, constant, spread 0 in a block of its own -> fallback 1.
+        // Positions: spread sd and a constant column; the velocity block is constant.
         let data = [1.0, 5.0, 0.7, 3.0, 5.0, 0.7, 5.0, 5.0, 0.7];
         let s = Standardisation::of(&data, 3, 2).unwrap();
-        // 0.7 / 3 summed three times is not 0.7: the correction pass restores it.
+        // The correction pass makes the mean of a constant column exact.
         assert_eq!(s.mean, [3.0, 5.0, 0.7]);
         let sd = (8.0f64 / 3.0).sqrt();
-        assert_eq!(s.scale, [sd, sd, 1.0]);
+        let rms = (sd * sd / 2.0).sqrt();
+        assert_eq!(s.scale, [rms, rms, 1.0]);
         let z = s.apply(&data);
         assert_eq!(z[1], 0.0);
         let fitted = GaussianMixture::new(
@@ -222,9 +229,76 @@ mod tests {
         )
         .unwrap();
         let back = s.restore(&fitted).unwrap();
-        assert!((back.means()[0] - (3.0 + 0.5 * sd)).abs() < 1e-15 * 4.0);
-        assert!((back.covariances()[1] - 0.2 * sd * sd).abs() < 1e-15);
+        // One rounding per operation on terms of size 4.
+        assert!((back.means()[0] - (3.0 + 0.5 * rms)).abs() < 4.0 * 4.0 * f64::EPSILON);
+        assert!((back.covariances()[1] - 0.2 * rms * rms).abs() < 4.0 * f64::EPSILON);
         assert_eq!(back.covariances()[1], back.covariances()[3]);
+    }
+
+    /// Two well separated clusters in 2-D (one position, one velocity column), scaled
+    /// far from unit size.
+    fn two_clusters() -> Vec<f64> {
+        (0..60)
+            .flat_map(|i| {
+                let c = if i % 2 == 0 { 0.0 } else { 10.0 };
+                let jitter = ((i * 7919) % 13) as f64 / 13.0 - 0.5;
+                [1e6 * (c + jitter), 1e-3 * (c - 2.0 * jitter)]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn scores_are_in_the_data_units() {
+        let data = two_clusters();
+        let em = EmConfig::builder(1).build().unwrap();
+        let sweep = sweep(1..=3, &em, &data, 2, 1, Criterion::Bic, None).unwrap();
+        assert_eq!(sweep.scores.len(), 3);
+        assert!(!sweep.stopped_early);
+        assert_eq!(sweep.best_model.n_components(), 2);
+        // The reported mean log-likelihood is the mapped-back model's on the raw data; the
+        // terms summed are of size ~10 (ln of densities of width 1e6 and 1e-3), so 1e-12.
+        let direct = sweep.best_model.mean_log_likelihood(&data).unwrap();
+        let reported = sweep.scores[1].mean_log_likelihood;
+        assert!(
+            (direct - reported).abs() < 1e-12 * direct.abs().max(1.0),
+            "{direct} vs {reported}"
+        );
+    }
+
+    #[test]
+    fn early_stop_ends_the_sweep_after_the_patience() {
+        let data = two_clusters();
+        let em = EmConfig::builder(1).build().unwrap();
+        let full = sweep(1..=6, &em, &data, 2, 1, Criterion::Bic, None).unwrap();
+        let best = full.best_model.n_components();
+        let stopped = sweep(1..=6, &em, &data, 2, 1, Criterion::Bic, Some(1)).unwrap();
+        assert!(stopped.stopped_early);
+        assert_eq!(stopped.scores.len(), best + 1);
+        assert_eq!(stopped.best_model.n_components(), best);
+        assert_eq!(stopped.scores[..], full.scores[..best + 1]);
+        // A patience reaching past the range is no early stop.
+        let wide = sweep(1..=6, &em, &data, 2, 1, Criterion::Bic, Some(10)).unwrap();
+        assert!(!wide.stopped_early);
+        assert_eq!(wide.scores.len(), 6);
+    }
+
+    #[test]
+    fn too_short_data_and_empty_ranges_are_errors() {
+        let data = two_clusters();
+        let em = EmConfig::builder(1).build().unwrap();
+        assert!(matches!(
+            sweep(1..=61, &em, &data, 2, 1, Criterion::Bic, None),
+            Err(SimError::Gmm(GmmError::TooFewSamples {
+                samples: 60,
+                components: 61
+            }))
+        ));
+        #[expect(clippy::reversed_empty_ranges, reason = "the empty range is the test")]
+        let empty = 3..=2;
+        assert!(matches!(
+            sweep(empty, &em, &data, 2, 1, Criterion::Bic, None),
+            Err(SimError::Gmm(GmmError::EmptyRange { .. }))
+        ));
     }
 
     #[test]
