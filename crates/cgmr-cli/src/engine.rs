@@ -75,25 +75,22 @@ pub fn learn_config(settings: &LearnSettings) -> Result<CgmrConfig, cgmr::Error>
     if let Some(target) = &settings.target {
         builder = builder.target(Some(target.clone()));
     }
-    if settings.measure.is_some() || settings.rate.is_some() {
-        // TODO(merge): `learn` derives the default rate from the data; the measure should
-        // then be settable without fixing the rate (a `CgmrConfigBuilder::measure`).
-        let rate = settings.rate.unwrap_or(cgmr::sim::DEFAULT_RATE);
-        let measure = match settings.measure.unwrap_or(MeasureArg::L1) {
+    // Without `--rate` the rate is derived from the demonstrations' time scale.
+    if let Some(rate) = settings.rate {
+        builder = builder.rate(rate);
+    }
+    if let Some(measure) = settings.measure {
+        builder = builder.measure(match measure {
             MeasureArg::L1 => Measure::L1,
             MeasureArg::Linf => Measure::LInf,
             MeasureArg::L2 => Measure::L2,
-        };
-        builder = builder.gain(GainConfig::builder(rate).measure(measure).build()?);
+        });
     }
     if let Some(gamma) = settings.gamma {
         builder = builder.gamma(gamma);
     }
     if let Some(seed) = settings.seed {
-        // TODO(merge): this replaces the whole EM configuration by the default one with
-        // this seed; once `learn` derives `reg_covar` from the data, a seed setter on
-        // `CgmrConfigBuilder` (or `CgmrConfig::to_builder`) should change the seed alone.
-        builder = builder.em(EmConfig::builder(1).seed(seed).build()?);
+        builder = builder.seed(seed);
     }
     if let Some(step) = settings.subsample {
         builder = builder.subsample(step);

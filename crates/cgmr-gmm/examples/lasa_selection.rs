@@ -57,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let full = SelectionConfig::builder().components(1..=15).build()?;
     let early: Vec<SelectionConfig> = [2, 3]
         .iter()
-        .map(|&n| full.to_builder().stop_after_rises(Some(n)).build())
+        .map(|&n| full.to_builder().patience(Some(n)).build())
         .collect::<Result<_, _>>()?;
     let mut tallies = [Tally::default(), Tally::default()];
     for name in lasa::SINGLE_PATTERN {
@@ -120,7 +120,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         for (i, n) in [2, 3].iter().enumerate() {
             println!(
-                "  stop after {n} rises: chosen K changed in {} sweeps ({:.1}%; BIC worse by at most \
+                "  patience {n}: chosen K changed in {} sweeps ({:.1}%; BIC worse by at most \
                  {:.2} per sample), {} of {} fits ({:.0}%), time {:.2} s of {:.2} s ({:.0}% saved)",
                 t.changed[i],
                 100.0 * t.changed[i] as f64 / t.sweeps as f64,

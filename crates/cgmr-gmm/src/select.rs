@@ -8,7 +8,7 @@
 //! Every `K` of the range must be fittable: a range reaching past the number of samples is
 //! rejected before any fit ([`GmmError::TooFewSamples`]) rather than silently shortened, so
 //! the scores cover exactly the range asked for, unless the sweep was told to stop early
-//! ([`SelectionConfigBuilder::stop_after_rises`]; [`ModelSelection::stopped_early`] says
+//! ([`SelectionConfigBuilder::patience`]; [`ModelSelection::stopped_early`] says
 //! so). [`ModelSelection::best_at_upper_bound`] says when the chosen `K` is the largest of
 //! the range, where a wider range might score better still.
 
@@ -69,7 +69,7 @@ pub struct ModelSelection {
     /// the sweep stopped early.
     pub scores: Vec<ComponentScore>,
     /// Whether the sweep stopped before the end of the range because the criterion kept
-    /// rising ([`SelectionConfigBuilder::stop_after_rises`]).
+    /// rising ([`SelectionConfigBuilder::patience`]).
     pub stopped_early: bool,
     /// The chosen `K`.
     pub best_n_components: usize,
@@ -97,7 +97,7 @@ impl ModelSelection {
 pub struct SelectionConfig {
     components: RangeInclusive<usize>,
     criterion: Criterion,
-    stop_after_rises: Option<usize>,
+    patience: Option<usize>,
 }
 
 impl Default for SelectionConfig {
@@ -105,7 +105,7 @@ impl Default for SelectionConfig {
         SelectionConfig {
             components: 1..=15,
             criterion: Criterion::Bic,
-            stop_after_rises: None,
+            patience: None,
         }
     }
 }
@@ -130,12 +130,13 @@ impl SelectionConfigBuilder {
         self
     }
 
-    /// Stop the sweep once the criterion has risen from one `K` to the next this many
-    /// times in a row (`>= 1`); `None` (the default) fits the whole range. A criterion that
-    /// rises `n` times in a row rarely falls below its earlier minimum again, and the
-    /// largest `K` are the slowest fits.
-    pub fn stop_after_rises(mut self, rises: Option<usize>) -> Self {
-        self.config.stop_after_rises = rises;
+    /// Early stopping: end the sweep once this many consecutive `K` past the best so far
+    /// (`>= 1`) have not improved on it; `None` (the default) fits the whole range. A
+    /// criterion that has not improved for a few `K` rarely improves again, and the largest
+    /// `K` are the slowest fits. (Counting fits since the best, rather than consecutive
+    /// rises, also stops a criterion that zigzags above its minimum.)
+    pub fn patience(mut self, patience: Option<usize>) -> Self {
+        self.config.patience = patience;
         self
     }
 
@@ -143,7 +144,7 @@ impl SelectionConfigBuilder {
     ///
     /// # Errors
     /// [`GmmError::EmptyRange`]; [`GmmError::NoComponents`] if the range starts at 0;
-    /// [`GmmError::InvalidConfig`] for `stop_after_rises(Some(0))`.
+    /// [`GmmError::InvalidConfig`] for `patience(Some(0))`.
     pub fn build(self) -> Result<SelectionConfig, GmmError> {
         let c = self.config;
         let (start, end) = (*c.components.start(), *c.components.end());
@@ -153,9 +154,9 @@ impl SelectionConfigBuilder {
         if start == 0 {
             return Err(GmmError::NoComponents);
         }
-        if c.stop_after_rises == Some(0) {
+        if c.patience == Some(0) {
             return Err(GmmError::InvalidConfig {
-                parameter: "stop_after_rises",
+                parameter: "patience",
                 value: 0.0,
             });
         }
@@ -189,8 +190,8 @@ impl SelectionConfig {
     }
 
     /// The early-stopping rule, if any.
-    pub fn stop_after_rises(&self) -> Option<usize> {
-        self.stop_after_rises
+    pub fn patience(&self) -> Option<usize> {
+        self.patience
     }
 
     /// Fits one mixture per `K` of the range with the settings of `em` (its own `K` is
@@ -223,7 +224,7 @@ impl SelectionConfig {
         let mut workspace = Workspace::new(n, dim, end);
         let mut scores: Vec<ComponentScore> = Vec::with_capacity(end - start + 1);
         let mut best: Option<(ComponentScore, GaussianMixture, FitReport)> = None;
-        let mut rises = 0;
+        let mut since_best = 0;
         let mut stopped_early = false;
         for k in self.components.clone() {
             let config = em.builder_with_components(k).build()?;
@@ -245,21 +246,17 @@ impl SelectionConfig {
                 iterations: report.iterations,
                 converged: report.converged,
             };
-            if let Some(previous) = scores.last() {
-                if score.score(criterion) > previous.score(criterion) {
-                    rises += 1;
-                } else {
-                    rises = 0;
-                }
-            }
             if best
                 .as_ref()
                 .is_none_or(|(b, _, _)| score.score(criterion) < b.score(criterion))
             {
                 best = Some((score.clone(), model, report));
+                since_best = 0;
+            } else {
+                since_best += 1;
             }
             scores.push(score);
-            if self.stop_after_rises.is_some_and(|limit| rises >= limit) && k < end {
+            if self.patience.is_some_and(|p| since_best >= p) && k < end {
                 stopped_early = true;
                 break;
             }

@@ -254,15 +254,15 @@ fn selection_says_when_the_best_k_is_the_largest_tried() {
 }
 
 #[test]
-fn early_stopping_stops_after_the_criterion_rose_n_times() {
+fn early_stopping_stops_once_patience_fits_did_not_improve_on_the_best() {
     let truth = three_in_2d();
     let data = truth.sample(600, 14);
     let em = EmConfig::builder(1).seed(2).build().unwrap();
     let full = select_components(1..=10, &em, 2, &data, Criterion::Bic).unwrap();
-    for rises in 1..=3 {
+    for patience in 1..=3 {
         let config = SelectionConfig::builder()
             .components(1..=10)
-            .stop_after_rises(Some(rises))
+            .patience(Some(patience))
             .build()
             .unwrap();
         let early = config.select(&em, 2, &data).unwrap();
@@ -270,23 +270,26 @@ fn early_stopping_stops_after_the_criterion_rose_n_times() {
         assert_eq!(early.scores[..], full.scores[..early.scores.len()]);
         let bic: Vec<f64> = early.scores.iter().map(|s| s.bic).collect();
         if early.stopped_early {
-            // It stopped exactly when the last `rises` steps all went up.
-            let tail = &bic[bic.len() - rises - 1..];
-            assert!(tail.windows(2).all(|w| w[1] > w[0]), "{bic:?}");
+            // It stopped exactly when the last `patience` fits were all worse than (or tied
+            // with) the best before them, and not earlier.
+            let best_at = bic.len() - patience - 1;
+            let best = bic[best_at];
+            assert!(bic[best_at + 1..].iter().all(|&b| b >= best), "{bic:?}");
+            assert!(bic[..best_at].iter().all(|&b| b > best), "{bic:?}");
             assert!(early.scores.len() < 10);
         } else {
             assert_eq!(early.scores.len(), 10);
         }
         assert_eq!(early.best_n_components, 3);
-        // Past the true K = 3 the criterion rises at once: one rise is enough to stop.
-        if rises == 1 {
+        // Past the true K = 3 the criterion rises at once: a patience of 1 stops at K = 4.
+        if patience == 1 {
             assert!(early.stopped_early && early.scores.len() == 4, "{bic:?}");
         }
     }
     assert!(matches!(
-        SelectionConfig::builder().stop_after_rises(Some(0)).build(),
+        SelectionConfig::builder().patience(Some(0)).build(),
         Err(cgmr_gmm::GmmError::InvalidConfig {
-            parameter: "stop_after_rises",
+            parameter: "patience",
             ..
         })
     ));

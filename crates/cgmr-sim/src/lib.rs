@@ -11,13 +11,14 @@
 //! field (1), `U^k` are diagonal gains certified by `max_k mu(A^k + U^k) <= -rate`
 //! (`cgmr-contraction`), and `omega` follows the activation law (7): it tracks `c(x)` (0 in
 //! the demonstration area `D_r`, 1 elsewhere; `cgmr-region`) until `t_max`, and is 1 from
-//! then on. Every trajectory then converges to `x*` at the certified rate. The model with a
+//! then on. Every trajectory then converges to `x*` at the certified rate. Every default
+//! with units (the rate, `gamma`, the rollout step) is derived from the demonstrations' own
+//! time scale and sampling ([`Scales`], stored in the model). The model with a
 //! fixed or steady-state `omega` is a [`ControlledField`], a `cgmr_core::VectorField` like
 //! the plain [`GmrField`]. [`limits`] are the ranges every model is checked against, on
 //! construction and when loaded from a file.
 //!
 //! ```
-//! use cgmr_core::RolloutConfig;
 //! use cgmr_data::synthetic::SyntheticConfig;
 //! use cgmr_sim::CgmrConfig;
 //!
@@ -26,9 +27,13 @@
 //!
 //! let config = CgmrConfig::builder().components(1..=4).build()?;
 //! let (model, report) = config.learn(&demos)?;
-//! assert!(report.certified_rate >= 1.0);
+//! // The rate is derived from the demonstrations' duration (1.99 s): 5 / 1.99 s.
+//! assert!(report.certified_rate >= 2.5);
 //!
-//! let rollout = model.rollout(&[10.0, 5.0], &RolloutConfig::default())?;
+//! // The default step comes from the demonstrations' sampling: half of 10 ms.
+//! let settings = model.rollout_config();
+//! assert!((settings.dt() - 0.005).abs() < 1e-12);
+//! let rollout = model.rollout(&[10.0, 5.0], &settings)?;
 //! assert!(rollout.trajectory.converged());
 //!
 //! // Online: state in, commanded velocity out, every millisecond.
@@ -42,7 +47,7 @@
 //!     x[1] += 0.001 * velocity[1];
 //! }
 //! // From far away too: the controller is on outside the demonstration area.
-//! assert!(model.rollout(&[-300.0, 800.0], &RolloutConfig::default())?.trajectory.converged());
+//! assert!(model.rollout(&[-300.0, 800.0], &settings)?.trajectory.converged());
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
@@ -51,6 +56,7 @@ mod error;
 mod field;
 mod learn;
 mod model;
+mod scales;
 mod system;
 
 pub use error::SimError;
@@ -63,11 +69,10 @@ pub use cgmr_core::{
     DEFAULT_FIELD_TIME_CAP, Integrator, Outcome, RolloutConfig, RolloutConfigBuilder, Stepper,
     Tolerance, Trajectory, VectorField, rollout,
 };
-pub use learn::{
-    CgmrConfig, CgmrConfigBuilder, DEFAULT_GAMMA, DEFAULT_RATE, LearnReport, StageTimings,
-};
+pub use learn::{CgmrConfig, CgmrConfigBuilder, LearnReport, StageTimings};
 pub use model::limits;
 pub use model::{
     Activation, CgmrModel, CgmrRollout, CgmrScratch, ControlledField, Controller, MODEL_KIND,
     OmegaMode, Tick,
 };
+pub use scales::{DT_PER_SAMPLE_INTERVAL, GAMMA_PER_TIME_SCALE, RATE_PER_TIME_SCALE, Scales};

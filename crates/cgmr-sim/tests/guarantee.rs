@@ -7,7 +7,7 @@ use cgmr_contraction::{GainConfig, GainRule, Measure};
 use cgmr_core::{Integrator, Outcome, RolloutConfig, Tolerance, VectorField, rollout};
 use cgmr_gmm::{GaussianMixture, Gmr};
 use cgmr_region::DemonstrationArea;
-use cgmr_sim::{Activation, CgmrModel};
+use cgmr_sim::{Activation, CgmrModel, Scales};
 use proptest::prelude::*;
 
 /// A random model: `K` components in `(x, xdot)` space of dimension `2m`, covariances
@@ -198,7 +198,18 @@ fn assemble(
         ball_fraction: 0.15,
         stall_speed: None,
     };
-    CgmrModel::new(gmr, &gain, area, target, activation).unwrap()
+    // A hand-built model has no demonstrations: scales stated here, the box of the
+    // component means (the rollouts below pass their step explicitly).
+    let m = gmr.input_dim();
+    let (mut lower, mut upper) = (vec![f64::INFINITY; m], vec![f64::NEG_INFINITY; m]);
+    for p in training.chunks_exact(m) {
+        for i in 0..m {
+            lower[i] = lower[i].min(p[i]);
+            upper[i] = upper[i].max(p[i]);
+        }
+    }
+    let scales = Scales::new(t_max / 2.0, 0.004, 0.002, lower, upper).unwrap();
+    CgmrModel::new(gmr, &gain, area, target, activation, scales).unwrap()
 }
 
 fn start_of(s: &Setup, model: &CgmrModel) -> Vec<f64> {

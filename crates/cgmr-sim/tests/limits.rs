@@ -11,7 +11,7 @@ use cgmr_data::Demonstration;
 use cgmr_data::synthetic::SyntheticConfig;
 use cgmr_gmm::GaussianMixture;
 use cgmr_region::DemonstrationArea;
-use cgmr_sim::{Activation, CgmrConfig, CgmrModel, SimError};
+use cgmr_sim::{Activation, CgmrConfig, CgmrModel, Scales, SimError};
 
 /// Demonstrations of a curved approach to `offset` (about 30 units long, 3 s at 50 Hz),
 /// positions scaled by `scale` and times by `time_scale`.
@@ -54,7 +54,9 @@ fn raw_model(
         .collect();
     let area = DemonstrationArea::from_training(&gmr, &training, 0.1)?;
     let gain = GainConfig::builder(1.0).build()?;
-    CgmrModel::new(gmr, &gain, area, target, activation)
+    // No demonstrations: the scales are stated (a 6 s motion sampled at 20 ms in a unit box).
+    let scales = Scales::new(6.0, 0.02, 0.01, vec![-1.0; 2], vec![1.0; 2])?;
+    CgmrModel::new(gmr, &gain, area, target, activation, scales)
 }
 
 fn activation() -> Activation {
@@ -82,6 +84,7 @@ fn with_activation(model: &CgmrModel, activation: Activation) -> Result<CgmrMode
         model.area().clone(),
         model.target().to_vec(),
         activation,
+        model.scales().clone(),
     )
 }
 

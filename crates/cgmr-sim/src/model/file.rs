@@ -10,7 +10,7 @@ use cgmr_region::{AreaParts, DemonstrationArea};
 use serde::{Deserialize, Serialize};
 
 use super::{Activation, CgmrModel};
-use crate::SimError;
+use crate::{Scales, SimError};
 
 /// The kind tag of C-GMR model files (see [`cgmr_gmm::io`]).
 pub const MODEL_KIND: ModelKind = ModelKind(*b"CGMR");
@@ -25,6 +25,7 @@ pub(crate) struct ModelParameters {
     area: AreaParts,
     target: Vec<f64>,
     activation: Activation,
+    scales: Scales,
 }
 
 impl ModelParameters {
@@ -33,7 +34,14 @@ impl ModelParameters {
         let gmr = Gmr::from_parameters(self.gmr)?;
         let gain_config = self.gain_config.build()?;
         let area = DemonstrationArea::try_from(self.area)?;
-        CgmrModel::new(gmr, &gain_config, area, self.target, self.activation)
+        CgmrModel::new(
+            gmr,
+            &gain_config,
+            area,
+            self.target,
+            self.activation,
+            self.scales,
+        )
     }
 }
 
@@ -52,6 +60,7 @@ impl From<CgmrModel> for ModelParameters {
             area: m.area.into(),
             gmr: m.gmr.into(),
             activation: m.activation,
+            scales: m.scales,
         }
     }
 }

@@ -48,14 +48,14 @@ const SPECTRAL_MARGIN: f64 = 1e-9;
 
 /// The model's scales: the largest input and output standard deviation of any component.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Scales {
+pub(crate) struct MixtureScales {
     /// Length scale `S`: `max_k max_i sqrt(Sigma_xx^k_ii)`.
     pub length: f64,
     /// Velocity scale `V`: `max_k max_i sqrt(Sigma_yy^k_ii)`.
     pub velocity: f64,
 }
 
-impl Scales {
+impl MixtureScales {
     pub(crate) fn of(gmr: &Gmr) -> Result<Self, SimError> {
         let mixture = gmr.mixture();
         let (m, d) = (gmr.input_dim(), mixture.dim());
@@ -82,7 +82,7 @@ impl Scales {
                 });
             }
         }
-        Ok(Scales { length, velocity })
+        Ok(MixtureScales { length, velocity })
     }
 }
 
@@ -100,7 +100,7 @@ fn max_abs(values: impl IntoIterator<Item = f64>) -> f64 {
 }
 
 /// Checks the means of the mixture against the scales.
-pub(crate) fn check_means(gmr: &Gmr, scales: &Scales) -> Result<(), SimError> {
+pub(crate) fn check_means(gmr: &Gmr, scales: &MixtureScales) -> Result<(), SimError> {
     let (m, d) = (gmr.input_dim(), gmr.mixture().dim());
     for k in 0..gmr.n_components() {
         let mean = gmr.mixture().mean(k);
@@ -127,7 +127,11 @@ pub(crate) fn check_means(gmr: &Gmr, scales: &Scales) -> Result<(), SimError> {
 
 /// Checks a target (already of the right dimension and finite) against the scales and the
 /// means, and that every `A^k x* + b^k` is finite. Allocation-free.
-pub(crate) fn check_target(gmr: &Gmr, scales: &Scales, target: &[f64]) -> Result<(), SimError> {
+pub(crate) fn check_target(
+    gmr: &Gmr,
+    scales: &MixtureScales,
+    target: &[f64],
+) -> Result<(), SimError> {
     let m = gmr.input_dim();
     within(
         "target / length scale",

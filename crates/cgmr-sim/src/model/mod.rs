@@ -15,10 +15,11 @@ use cgmr_gmm::{Gmr, GmrScratch};
 use cgmr_region::{DemonstrationArea, Region, Regions, TargetBall};
 use serde::{Deserialize, Serialize};
 
-use cgmr_core::{CoreError, check_point, check_positive as positive};
+use cgmr_core::{CoreError, RolloutConfig, check_point, check_positive as positive};
 
 use crate::SimError;
-use limits::{Scales, StepBound};
+use crate::scales::Scales;
+use limits::{MixtureScales, StepBound};
 use steering::Steering;
 
 pub use controller::{Controller, Tick};
@@ -91,6 +92,7 @@ pub struct CgmrModel {
     area: DemonstrationArea,
     activation: Activation,
     steering: Steering,
+    mixture_scales: MixtureScales,
     scales: Scales,
     step: StepBound,
 }
@@ -114,7 +116,7 @@ impl CgmrModel {
     /// # Errors
     /// [`CoreError::DimensionMismatch`] if the GMR is not a field (`input != output`), or the
     /// target or area do not match it; [`SimError::Contraction`] if the gains cannot be
-    /// computed; [`CoreError::InvalidParameter`] for a bad activation setting;
+    /// computed; [`CoreError::InvalidParameter`] for a bad activation setting or scale;
     /// [`CoreError::NonFinite`] for a non-finite target or derived offset;
     /// [`SimError::OutOfRange`] for positions, velocities or time scales outside the
     /// documented [`limits`].
@@ -124,6 +126,7 @@ impl CgmrModel {
         area: DemonstrationArea,
         target: Vec<f64>,
         activation: Activation,
+        scales: Scales,
     ) -> Result<Self, SimError> {
         let m = gmr.input_dim();
         if gmr.output_dim() != m {
@@ -141,9 +144,10 @@ impl CgmrModel {
         }
         check_point("target", &target, m)?;
         activation.validate()?;
-        let scales = Scales::of(&gmr)?;
-        limits::check_means(&gmr, &scales)?;
-        limits::check_target(&gmr, &scales, &target)?;
+        let mixture_scales = MixtureScales::of(&gmr)?;
+        limits::check_means(&gmr, &mixture_scales)?;
+        limits::check_target(&gmr, &mixture_scales, &target)?;
+        scales.validate(m)?;
         let gains = compute_gains(gain_config, gmr.slopes(), m, gmr.n_components())?;
         let step = StepBound::of(&gmr, &gains)?;
         step.check(activation.t_max)?;
@@ -154,6 +158,7 @@ impl CgmrModel {
             area,
             activation,
             steering,
+            mixture_scales,
             scales,
             step,
         })
@@ -163,7 +168,7 @@ impl CgmrModel {
     /// `A^k x* + b^k` finite. Allocation-free.
     fn check_target(&self, target: &[f64]) -> Result<(), SimError> {
         check_point("target", target, self.dim())?;
-        limits::check_target(&self.gmr, &self.scales, target)
+        limits::check_target(&self.gmr, &self.mixture_scales, target)
     }
 
     /// The same model steered to another target `x*` (paper section 3.4, Fig. 9b). The
@@ -215,10 +220,22 @@ impl CgmrModel {
         &self.activation
     }
 
+    /// The scales of the demonstrations the model was learned from (the source of its
+    /// defaults with units).
+    pub fn scales(&self) -> &Scales {
+        &self.scales
+    }
+
+    /// The default rollout settings for this model: the step from the demonstrations'
+    /// sampling ([`Scales::rollout_dt`]), the other settings as [`RolloutConfig::default`].
+    pub fn rollout_config(&self) -> RolloutConfig {
+        self.scales.rollout_config()
+    }
+
     /// The model's length scale: the largest input standard deviation of any component
     /// (what the position [`limits`] are relative to).
     pub fn length_scale(&self) -> f64 {
-        self.scales.length
+        self.mixture_scales.length
     }
 
     /// The largest explicit-Euler step for which the contracted system (`omega = 1`) keeps
