@@ -1,8 +1,5 @@
 //! The command line's only contact with the library: thin adapters from command-line
 //! settings to library calls, so that an API change touches this file alone.
-//!
-//! TODO(merge): where the library is being reshaped this round, the lines to change are
-//! marked `TODO(merge)`.
 
 use std::path::Path;
 
@@ -108,9 +105,6 @@ pub fn criterion(arg: Option<CriterionArg>) -> Criterion {
 }
 
 /// Learns a model.
-///
-/// TODO(merge): the library offers no progress hook yet; with one, `on_component` would be
-/// called after each `K` of the sweep (see the report).
 pub fn learn(
     config: &CgmrConfig,
     demos: &[Demonstration],
@@ -118,14 +112,19 @@ pub fn learn(
     Ok(config.learn(demos)?)
 }
 
-/// The library's rollout configuration for the command line's options.
-pub fn rollout_config(options: &RolloutOptions) -> Result<RolloutConfig, cgmr::Error> {
-    // TODO(merge): `sim` derives the default step from the demonstrations' sampling (and
-    // stores it in the model); today the default is the library's fixed one.
-    let mut builder = RolloutConfig::builder().integrator(match options.integrator {
-        IntegratorArg::Euler => Integrator::Euler,
-        IntegratorArg::Rk4 => Integrator::Rk4,
-    });
+/// The library's rollout configuration for the command line's options: the model's own
+/// defaults (the step from its demonstrations' sampling) where an option is not given.
+pub fn rollout_config(
+    options: &RolloutOptions,
+    model: &CgmrModel,
+) -> Result<RolloutConfig, cgmr::Error> {
+    let mut builder = model
+        .rollout_config()
+        .to_builder()
+        .integrator(match options.integrator {
+            IntegratorArg::Euler => Integrator::Euler,
+            IntegratorArg::Rk4 => Integrator::Rk4,
+        });
     if let Some(dt) = options.dt {
         builder = builder.dt(dt);
     }
@@ -152,8 +151,8 @@ pub fn rollout(
     start: &[f64],
     config: &RolloutConfig,
 ) -> Result<RolloutRecord, cgmr::Error> {
-    // TODO(merge): rebuilt on `Controller` in branch `sim`; the per-sample omega and region
-    // stay what this command writes.
+    // `CgmrModel::rollout` drives a `Controller`, which records `omega` and the region of
+    // every sample.
     let rollout = model.rollout(start, config)?;
     Ok(RolloutRecord {
         trajectory: rollout.trajectory,

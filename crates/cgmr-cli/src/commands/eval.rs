@@ -26,8 +26,8 @@ pub fn run(args: &EvalArgs) -> Result<(), CliError> {
             model.dim()
         )));
     }
-    let config =
-        engine::rollout_config(&args.rollout).map_err(|e| CliError::usage(e.to_string()))?;
+    let config = engine::rollout_config(&args.rollout, &model)
+        .map_err(|e| CliError::usage(e.to_string()))?;
     let evaluation = engine::evaluate(&model, &demos, &config, per_side)
         .map_err(CliError::library("the evaluation"))?;
     if args.json {

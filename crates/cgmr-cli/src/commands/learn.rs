@@ -42,8 +42,8 @@ pub fn run(args: &LearnArgs) -> Result<(), CliError> {
         args.demos.display()
     ))?;
 
-    // TODO(merge): a progress bar over the K sweep once learning reports each K; a
-    // spinner until then (drawn only when standard error is a terminal).
+    // A spinner (drawn only when standard error is a terminal): the sweep takes
+    // milliseconds to seconds, and learning reports every K when it is done.
     let (lo, hi) = (config.components().start(), config.components().end());
     let spinner = ProgressBar::new_spinner()
         .with_style(
@@ -118,9 +118,9 @@ fn report_text(model: &CgmrModel, report: &LearnReport, criterion: Criterion) ->
 
 /// A warning when the chosen K is the largest tried: the criterion may still fall beyond.
 fn largest_k_warning(report: &LearnReport) -> Option<String> {
-    let largest = report.scores.iter().map(|s| s.n_components).max()?;
+    let largest = report.largest_tried;
     let smallest = report.scores.iter().map(|s| s.n_components).min()?;
-    (report.n_components == largest && largest > smallest).then(|| {
+    report.best_is_largest_tried.then(|| {
         format!(
             "the chosen K = {largest} is the largest tried; the criterion may improve beyond \
              it: widen the range, e.g. --components {smallest}..{}",

@@ -18,8 +18,8 @@ pub fn run(args: &RolloutArgs) -> Result<(), CliError> {
             .with_target(target.0.clone())
             .map_err(|e| CliError::library("steering to --target")(e.into()))?;
     }
-    let config =
-        engine::rollout_config(&args.rollout).map_err(|e| CliError::usage(e.to_string()))?;
+    let config = engine::rollout_config(&args.rollout, &model)
+        .map_err(|e| CliError::usage(e.to_string()))?;
     let record = engine::rollout(&model, &args.start.0, &config)
         .map_err(CliError::library("the rollout"))?;
     let mut out = output::create(&args.output)?;

@@ -28,8 +28,8 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
             "plot draws planes: the model needs at least 2 dimensions",
         ));
     }
-    let config =
-        engine::rollout_config(&args.rollout).map_err(|e| CliError::usage(e.to_string()))?;
+    let config = engine::rollout_config(&args.rollout, &model)
+        .map_err(|e| CliError::usage(e.to_string()))?;
     let rollouts = demos
         .iter()
         .map(|d| engine::rollout(&model, d.start(), &config).map(|r| r.trajectory))

@@ -9,6 +9,15 @@ use super::steering::Steering;
 use super::{CgmrModel, CgmrScratch};
 use crate::SimError;
 
+/// A tick whose time is within this fraction of `t_switch` below it counts as at it. The
+/// controller's time is a sum of ticks, so it carries a relative rounding error of about
+/// `n * EPSILON` after `n` ticks (below 1e-9 for up to a million ticks): when `t_max` is
+/// an exact multiple of the step, as with uniformly sampled demonstrations and the
+/// default step, rounding alone would otherwise decide between two ticks, and the same
+/// motion in other units could switch one tick later. Switching earlier never weakens
+/// Theorem 2 (`omega = 1` from the switch on).
+pub(crate) const SWITCH_TIME_SLACK: f64 = 1e-9;
+
 /// What one [`Controller::tick`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tick {
@@ -180,7 +189,7 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
     pub(crate) fn tick_unchecked(&mut self, x: &[f64], dt: f64, velocity: &mut [f64]) -> Tick {
         let model = &*self.model;
         let t = self.time;
-        if !self.switched && t >= self.switch_time {
+        if !self.switched && t >= self.switch_time * (1.0 - SWITCH_TIME_SLACK) {
             self.switched = true;
         }
         model.gmr.evaluate(x, &mut self.scratch.gmr);
