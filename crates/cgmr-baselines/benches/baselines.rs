@@ -1,9 +1,9 @@
 //! Learning times of SEDS and CLF, and the CLF-DM field's evaluation, on synthetic data.
 
 use cgmr_baselines::{ClfConfig, ClfDmField, Objective, SedsConfig};
+use cgmr_core::VectorField;
 use cgmr_data::Demonstration;
 use cgmr_gmm::EmConfig;
-use cgmr_sim::VectorField;
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn demos() -> Vec<Demonstration> {

@@ -25,9 +25,9 @@ use std::time::{Duration, Instant};
 use cgmr_baselines::{
     ClfConfig, ClfDmField, Initialisation, ORIGINAL_KAPPA0, ORIGINAL_RHO0, Objective, SedsConfig,
 };
+use cgmr_core::{RolloutConfig, Tolerance, VectorField, rollout};
 use cgmr_data::{Demonstration, lasa};
 use cgmr_gmm::{Criterion, EmConfig, select_components};
-use cgmr_sim::{RolloutConfig, Tolerance, VectorField, rollout};
 
 const LABELS: [&str; 4] = ["SEDS-L", "SEDS-MSE", "CLF0", "CLF3"];
 

@@ -11,9 +11,10 @@
 use std::time::{Duration, Instant};
 
 use cgmr_baselines::{ClfConfig, ClfDmField, Objective, SedsConfig};
+use cgmr_core::{RolloutConfig, VectorField, rollout};
 use cgmr_data::{Demonstration, lasa};
 use cgmr_gmm::{Criterion, EmConfig, select_components};
-use cgmr_sim::{CgmrConfig, RolloutConfig, VectorField, rollout};
+use cgmr_sim::CgmrConfig;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = match lasa::find_dir(None) {

@@ -1,8 +1,9 @@
 //! SEDS-II / CLF-DM part 2: a GMR field made to descend a learned energy at run time, as
 //! the original `DS_stabilizer.m` does.
 
+use cgmr_core::VectorField;
 use cgmr_gmm::{Gmr, GmrScratch};
-use cgmr_sim::{GmrField, VectorField};
+use cgmr_sim::GmrField;
 
 use crate::BaselineError;
 use crate::clf::Wsaqf;

@@ -14,13 +14,13 @@
 //!   CLF0 or CLF3) and a GMR field corrected at run time by the smallest input that keeps
 //!   `Vdot <= -rho(x)`, optionally with the original's per-step rescaling.
 //!
-//! Both fields implement [`cgmr_sim::VectorField`], like C-GMR.
+//! Both fields implement [`cgmr_core::VectorField`], like C-GMR.
 //!
 //! ```
 //! use cgmr_baselines::{ClfConfig, ClfDmField, SedsConfig};
 //! use cgmr_data::Demonstration;
 //! use cgmr_gmm::EmConfig;
-//! use cgmr_sim::{RolloutConfig, rollout};
+//! use cgmr_core::{RolloutConfig, rollout};
 //!
 //! // Three demonstrations of a curved approach to the origin, made up here.
 //! let demos: Vec<Demonstration> = (0..3)

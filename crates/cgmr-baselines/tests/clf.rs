@@ -9,7 +9,7 @@ use cgmr_baselines::{
     BaselineError, ClfConfig, ClfDmField, Correction, DEFAULT_KAPPA0_RELATIVE,
     DEFAULT_RHO0_RELATIVE, Wsaqf,
 };
-use cgmr_sim::{RolloutConfig, VectorField, rollout};
+use cgmr_core::{RolloutConfig, VectorField, rollout};
 use common::{curved_demos, em_mixture, random_starts, target_and_scales};
 use proptest::prelude::*;
 

@@ -3,8 +3,8 @@
 mod common;
 
 use cgmr_baselines::{BaselineError, Initialisation, Objective, SedsConfig};
+use cgmr_core::{RolloutConfig, VectorField, rollout};
 use cgmr_gmm::{GaussianMixture, Gmr};
-use cgmr_sim::{RolloutConfig, VectorField, rollout};
 use common::{
     curved_demos, em_mixture, joint_data, max_eigenvalue_2x2_sum, random_starts, target_and_scales,
 };

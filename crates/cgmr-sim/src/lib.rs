@@ -61,14 +61,6 @@ mod system;
 
 pub use error::SimError;
 pub use field::GmrField;
-// Transitional re-exports: these moved to `cgmr-core`; import them from there. Nothing in
-// cgmr-sim uses them any more; cgmr-baselines, cgmr-eval and xtask still do.
-// TODO(lead): remove at merge, once those import from cgmr-core.
-#[doc(no_inline)]
-pub use cgmr_core::{
-    DEFAULT_FIELD_TIME_CAP, Integrator, Outcome, RolloutConfig, RolloutConfigBuilder, Stepper,
-    Tolerance, Trajectory, VectorField, rollout,
-};
 pub use learn::{CgmrConfig, CgmrConfigBuilder, LearnReport, StageTimings};
 pub use model::limits;
 pub use model::{

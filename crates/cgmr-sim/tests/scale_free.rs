@@ -5,8 +5,9 @@
 //! of the plain GMR's, and the same samples at 100 Hz give the same result up to scale.
 
 use cgmr_core::DynamicalSystem;
+use cgmr_core::VectorField;
 use cgmr_data::Demonstration;
-use cgmr_sim::{CgmrConfig, CgmrModel, CgmrRollout, GmrField, VectorField};
+use cgmr_sim::{CgmrConfig, CgmrModel, CgmrRollout, GmrField};
 use proptest::prelude::*;
 
 /// One curved approach to `target` in dimension 2 or 3: it starts at `target + start`,

@@ -1,7 +1,8 @@
 //! A learned SEDS model: the GMR field of a stable mixture, with its constraints checked.
 
+use cgmr_core::VectorField;
 use cgmr_gmm::{Gmr, GmrScratch};
-use cgmr_sim::{GmrField, VectorField};
+use cgmr_sim::GmrField;
 
 use crate::BaselineError;
 use crate::linalg::{mat_vec, max_eigenvalue_of_symmetric_sum, symmetric_eigen};

@@ -34,5 +34,5 @@ pub struct MotionFigure {
     /// The row's model.
     pub model: CgmrModel,
     /// Its reproductions, one per demonstration.
-    pub reproductions: Vec<cgmr_sim::Trajectory>,
+    pub reproductions: Vec<cgmr_core::Trajectory>,
 }
