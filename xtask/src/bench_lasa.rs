@@ -395,7 +395,7 @@ mod tests {
             .to_string();
         assert!(
             err.starts_with(
-                "unknown method `SEDS-III` (available: GMR, C-GMR, C-GMR+, SEDS, SEDS-II CLF0, SEDS-II CLF3)"
+                "unknown method `SEDS-III` (available: GMR, C-GMR, C-GMR+, SEDS, SEDS-MSE, SEDS-II CLF0, SEDS-II CLF3)"
             ),
             "{err}"
         );

@@ -8,11 +8,10 @@
 use std::ops::RangeInclusive;
 use std::time::{Duration, Instant};
 
-use cgmr_baselines::{ClfConfig, ClfDmField, SedsConfig, SedsModel};
+use cgmr_baselines::{ClfConfig, ClfDmField, Objective, SedsConfig, SedsModel};
 use cgmr_contraction::{GainConfig, GainRule, Measure};
 use cgmr_core::{DynamicalSystem, FieldSystem};
 use cgmr_data::Demonstration;
-use cgmr_gmm::EmConfig;
 use cgmr_sim::{CgmrConfig, CgmrModel, GmrField, LearnReport, SimError};
 
 use crate::{BenchError, RowError};
@@ -32,6 +31,8 @@ pub enum Method {
     CgmrPlus,
     /// SEDS (Khansari-Zadeh & Billard 2011), likelihood objective, from the shared EM fit.
     Seds,
+    /// SEDS with its other objective, the mean squared error of the velocity prediction.
+    SedsMse,
     /// SEDS-II / CLF-DM with a quadratic energy (no asymmetric part), `rho0 = 1` and
     /// `kappa0 = 0.1` in the data's units (the original's).
     SedsIiClf0,
@@ -41,11 +42,12 @@ pub enum Method {
 
 impl Method {
     /// Every row implemented, in table order.
-    pub const AVAILABLE: [Method; 6] = [
+    pub const AVAILABLE: [Method; 7] = [
         Method::Gmr,
         Method::Cgmr,
         Method::CgmrPlus,
         Method::Seds,
+        Method::SedsMse,
         Method::SedsIiClf0,
         Method::SedsIiClf3,
     ];
@@ -57,6 +59,7 @@ impl Method {
             Method::Cgmr => "C-GMR",
             Method::CgmrPlus => "C-GMR+",
             Method::Seds => "SEDS",
+            Method::SedsMse => "SEDS-MSE",
             Method::SedsIiClf0 => "SEDS-II CLF0",
             Method::SedsIiClf3 => "SEDS-II CLF3",
         }
@@ -82,7 +85,8 @@ impl Method {
             "gmr" => Ok(Method::Gmr),
             "cgmr" => Ok(Method::Cgmr),
             "cgmr+" | "cgmrplus" => Ok(Method::CgmrPlus),
-            "seds" => Ok(Method::Seds),
+            "seds" | "sedslikelihood" => Ok(Method::Seds),
+            "sedsmse" => Ok(Method::SedsMse),
             "sedsiiclf0" | "clf0" => Ok(Method::SedsIiClf0),
             "sedsiiclf3" | "clf3" => Ok(Method::SedsIiClf3),
             _ => Err(BenchError::UnknownMethod {
@@ -153,8 +157,13 @@ impl Method {
                 system: Box::new(fit.model.clone()),
                 cgmr: Some(fit.model.clone()),
             }),
-            Method::Seds => {
-                let config = SedsConfig::builder().build()?;
+            Method::Seds | Method::SedsMse => {
+                let objective = if self == Method::Seds {
+                    Objective::Likelihood
+                } else {
+                    Objective::Mse
+                };
+                let config = SedsConfig::builder().objective(objective).build()?;
                 let (model, report) =
                     config.learn(&fit.training_demos, fit.model.gmr().mixture())?;
                 Ok(TrainedMethod {
@@ -232,10 +241,9 @@ impl SharedFit {
         settings: &FitSettings,
         seed: u64,
     ) -> Result<Self, SimError> {
-        let em = EmConfig::builder(1).seed(seed).build()?;
         let config = CgmrConfig::builder()
             .components(settings.components.clone())
-            .em(em)
+            .seed(seed)
             .subsample(settings.subsample)
             .stall_detection(Some(settings.stall_fraction))
             .build()?;

@@ -10,7 +10,6 @@ use std::path::PathBuf;
 use cgmr_core::{Outcome, RolloutConfig, VectorField, rollout};
 use cgmr_data::Demonstration;
 use cgmr_data::lasa::{SINGLE_PATTERN, load_motion};
-use cgmr_gmm::EmConfig;
 use cgmr_sim::{CgmrConfig, CgmrModel, GmrField};
 
 fn lasa_dir(test: &str) -> Option<PathBuf> {
@@ -29,7 +28,7 @@ fn lasa_dir(test: &str) -> Option<PathBuf> {
 fn learn(demos: &[Demonstration], stall: Option<f64>) -> CgmrModel {
     let config = CgmrConfig::builder()
         .subsample(10)
-        .em(EmConfig::builder(1).seed(0).build().unwrap())
+        .seed(0)
         .stall_detection(stall)
         .build()
         .unwrap();

@@ -201,71 +201,92 @@ impl BenchConfig {
         };
         for row in &trained {
             let method = row.method;
-            let system = row.system.as_ref();
-            let mut velocity_error =
-                VelocityErrorAccumulator::new(m).map_err(metric_error(method))?;
-            let mut figure_reproductions = Vec::new();
-            for (index, demo) in demos.iter().enumerate() {
-                let mut predicted = vec![0.0; demo.velocities().len()];
-                system
-                    .velocities_along(demo.positions(), &mut predicted)
-                    .map_err(system_error(method))?;
-                velocity_error
-                    .add(demo.velocities(), &predicted)
+            // Everything one row measures, kept only if all of it succeeds: a baseline whose
+            // reproduction defeats a metric (a DTW area that overflows on a diverged
+            // rollout, say) is recorded as a failure like one that fails to train, and the
+            // run goes on; a C-GMR row that fails aborts it.
+            let mut row_out = JobOutput::default();
+            let measure = |row_out: &mut JobOutput| -> Result<(), BenchError> {
+                let method = row.method;
+                let system = row.system.as_ref();
+                let mut velocity_error =
+                    VelocityErrorAccumulator::new(m).map_err(metric_error(method))?;
+                let mut figure_reproductions = Vec::new();
+                for (index, demo) in demos.iter().enumerate() {
+                    let mut predicted = vec![0.0; demo.velocities().len()];
+                    system
+                        .velocities_along(demo.positions(), &mut predicted)
+                        .map_err(system_error(method))?;
+                    velocity_error
+                        .add(demo.velocities(), &predicted)
+                        .map_err(metric_error(method))?;
+                    let reproduction = system
+                        .reproduce(demo.start(), rollout)
+                        .map_err(system_error(method))?;
+                    let record = reproduction_metrics(
+                        motion,
+                        seed,
+                        method,
+                        index,
+                        demo,
+                        &reproduction,
+                        system.target(),
+                    )
                     .map_err(metric_error(method))?;
-                let reproduction = system
-                    .reproduce(demo.start(), rollout)
-                    .map_err(system_error(method))?;
-                let record = reproduction_metrics(
-                    motion,
-                    seed,
-                    method,
-                    index,
-                    demo,
-                    &reproduction,
-                    system.target(),
-                )
-                .map_err(metric_error(method))?;
-                out.reproductions.push(record);
-                if self.keep_figures && is_first_seed && Some(method) == figure_method {
-                    figure_reproductions.push(reproduction.trajectory);
+                    row_out.reproductions.push(record);
+                    if self.keep_figures && is_first_seed && Some(method) == figure_method {
+                        figure_reproductions.push(reproduction.trajectory);
+                    }
                 }
-            }
-            out.runs.push(RunRecord {
-                motion: motion.to_owned(),
-                seed,
-                method: method.name().to_owned(),
-                n_components: fit.report.n_components,
-                velocity_error: velocity_error.finish().map_err(metric_error(method))?,
-                training_time_s: row.training_time.as_secs_f64(),
-            });
-            if !starts.is_empty() {
-                let grid_start = Instant::now();
-                let check = check_convergence(system, &starts, &grid_rollout)
-                    .map_err(system_error(method))?;
-                let cost = grid_start.elapsed();
-                out.convergence_time += cost;
-                out.convergence.push(ConvergenceRecord {
+                row_out.runs.push(RunRecord {
                     motion: motion.to_owned(),
                     seed,
                     method: method.name().to_owned(),
-                    grid_per_side: self.grid,
-                    check,
-                    cost_s: cost.as_secs_f64(),
+                    n_components: fit.report.n_components,
+                    velocity_error: velocity_error.finish().map_err(metric_error(method))?,
+                    training_time_s: row.training_time.as_secs_f64(),
                 });
-            }
-            if let Some(model) = row
-                .cgmr
-                .as_ref()
-                .filter(|_| !figure_reproductions.is_empty())
-            {
-                out.figure = Some(MotionFigure {
-                    name: motion.to_owned(),
-                    method,
-                    demos: demos.to_vec(),
-                    model: model.clone(),
-                    reproductions: figure_reproductions,
-                });
+                if !starts.is_empty() {
+                    let grid_start = Instant::now();
+                    let check = check_convergence(system, &starts, &grid_rollout)
+                        .map_err(system_error(method))?;
+                    let cost = grid_start.elapsed();
+                    row_out.convergence_time += cost;
+                    row_out.convergence.push(ConvergenceRecord {
+                        motion: motion.to_owned(),
+                        seed,
+                        method: method.name().to_owned(),
+                        grid_per_side: self.grid,
+                        check,
+                        cost_s: cost.as_secs_f64(),
+                    });
+                }
+                if let Some(model) = row
+                    .cgmr
+                    .as_ref()
+                    .filter(|_| !figure_reproductions.is_empty())
+                {
+                    row_out.figure = Some(MotionFigure {
+                        name: motion.to_owned(),
+                        method,
+                        demos: demos.to_vec(),
+                        model: model.clone(),
+                        reproductions: figure_reproductions,
+                    });
+                }
+                Ok(())
+            };
+            match measure(&mut row_out) {
+                Ok(()) => out.absorb(row_out),
+                Err(error) if !method.guarantees_convergence() => {
+                    out.failures.push(FailureRecord {
+                        motion: motion.to_owned(),
+                        seed,
+                        method: method.name().to_owned(),
+                        error: error.to_string(),
+                    })
+                }
+                Err(error) => return Err(error),
             }
         }
         Ok(out)
@@ -299,6 +320,20 @@ fn reproduction_metrics(
         outcome: format!("{:?}", trajectory.outcome()),
         stalled: reproduction.stalled,
     })
+}
+
+impl JobOutput {
+    /// Appends what one row measured (its figure replaces any earlier one).
+    fn absorb(&mut self, row: JobOutput) {
+        self.failures.extend(row.failures);
+        self.runs.extend(row.runs);
+        self.reproductions.extend(row.reproductions);
+        self.convergence.extend(row.convergence);
+        self.convergence_time += row.convergence_time;
+        if row.figure.is_some() {
+            self.figure = row.figure;
+        }
+    }
 }
 
 #[derive(Default)]
