@@ -47,7 +47,10 @@ mod linalg;
 mod mixture;
 mod select;
 
-pub use em::{EmConfig, EmConfigBuilder, FitReport, Init, MAX_RESEEDS_PER_COMPONENT, Scaling};
+pub use em::{
+    EmConfig, EmConfigBuilder, FitReport, Init, MAX_EM_ITERATIONS, MAX_RESEEDS_PER_COMPONENT,
+    Scaling,
+};
 pub use error::GmmError;
 pub use gmr::{Gmr, GmrParameters, GmrScratch};
 pub use io::ModelKind;

@@ -226,11 +226,10 @@ proptest! {
 }
 
 /// `base` cases at proptest's default of 256, scaled with `PROPTEST_CASES`, for properties
-/// that fit many mixtures. // TODO testkit
+/// that fit many mixtures.
 fn scaled_config(base: u32) -> ProptestConfig {
-    let cases = (u64::from(base) * u64::from(config().cases) / 256).max(1);
     ProptestConfig {
-        cases: u32::try_from(cases).unwrap_or(u32::MAX),
+        cases: cgmr_testkit::cases(base),
         ..config()
     }
 }

@@ -17,7 +17,8 @@ use proptest::prelude::*;
 /// is nearly straight. `samples` samples over `duration` s, each inner time stamp moved
 /// by up to `jitter / 2` sampling intervals (0: uniform sampling), velocities by forward
 /// differences.
-// TODO(data merge): use cgmr-data's synthetic generator once it is on main.
+// Its own generator: proptest draws the starts, the turn and the sampling jitter, which
+// `cgmr_data::synthetic` (fixed shapes, uniform sampling) does not offer.
 fn approach(
     target: &[f64],
     start: &[f64],

@@ -21,6 +21,11 @@ pub enum Init {
     },
 }
 
+/// The most EM iterations one fit may run, over all restarts (`max_iter x n_init`): a
+/// million is ten thousand times scikit-learn's default (100 iterations, one start), and
+/// keeps a fit's work bounded by the data's size whatever the settings say.
+pub const MAX_EM_ITERATIONS: usize = 1_000_000;
+
 /// Validated EM settings; build one with [`EmConfig::builder`].
 ///
 /// Defaults: `tol = 1e-3`, `reg_covar = 1e-6`, `max_iter = 100`, `n_init = 1`, k-means
@@ -109,7 +114,8 @@ impl EmConfigBuilder {
     /// # Errors
     /// [`GmmError::NoComponents`] for `K = 0`; [`GmmError::InvalidConfig`] for a `tol` that
     /// is not finite and positive, a `reg_covar` that is not finite and non-negative, or a
-    /// zero `max_iter` or `n_init`; [`GmmError::SegmentTooShort`] for a time segmentation with
+    /// zero `max_iter` or `n_init`, or more than [`MAX_EM_ITERATIONS`] iterations in all
+    /// (`max_iter x n_init`); [`GmmError::SegmentTooShort`] for a time segmentation with
     /// a demonstration shorter than `K` (or none at all, reported as demonstration 0 of
     /// length 0); [`GmmError::SegmentLengthsOverflow`] if its lengths add up to more than
     /// `usize::MAX`.
@@ -143,6 +149,12 @@ impl EmConfigBuilder {
             return Err(GmmError::InvalidConfig {
                 parameter: "n_init",
                 value: 0.0,
+            });
+        }
+        if c.max_iter.saturating_mul(c.n_init) > MAX_EM_ITERATIONS {
+            return Err(GmmError::InvalidConfig {
+                parameter: "max_iter x n_init",
+                value: c.max_iter as f64 * c.n_init as f64,
             });
         }
         if let Init::TimeSegments { lengths } = &c.init {
@@ -289,6 +301,15 @@ mod tests {
             (EmConfig::builder(2).reg_covar(f64::INFINITY), "reg_covar"),
             (EmConfig::builder(2).max_iter(0), "max_iter"),
             (EmConfig::builder(2).n_init(0), "n_init"),
+            // Work without bound: a fit may not run more than a million iterations in all.
+            (
+                EmConfig::builder(2).max_iter(usize::MAX),
+                "max_iter x n_init",
+            ),
+            (
+                EmConfig::builder(2).max_iter(1001).n_init(1000),
+                "max_iter x n_init",
+            ),
         ] {
             match builder.build() {
                 Err(GmmError::InvalidConfig { parameter, .. }) => assert_eq!(parameter, name),

@@ -42,7 +42,7 @@ mod kernels;
 mod standardise;
 mod workspace;
 
-pub use config::{EmConfig, EmConfigBuilder, FitReport, Init};
+pub use config::{EmConfig, EmConfigBuilder, FitReport, Init, MAX_EM_ITERATIONS};
 pub(crate) use driver::{Prepared, check_components_for, validate_data};
 pub use standardise::Scaling;
 pub use workspace::MAX_RESEEDS_PER_COMPONENT;
