@@ -149,7 +149,7 @@ impl BenchConfig {
             tolerance_fraction: self.tolerance_fraction,
             grid_tolerance: "tolerance_fraction x the diagonal of the data's bounding box (absolute)"
                 .to_owned(),
-            cgmr_time_cap: "t_max + 2 ln(max(e, d0 / tol)) / rate + 5 / gamma, t_max = 2 x longest demonstration"
+            cgmr_time_cap: "certified: set at the switch (t_max = 2 x longest demonstration, or a stall) from the certified distance then, the Euler contraction factor per sub-step and the norm-equivalence constant, plus one recorded step"
                 .to_owned(),
             gmr_time_cap_factor: self.fit.gmr_time_cap_factor,
             stall_fraction: self.fit.stall_fraction,
