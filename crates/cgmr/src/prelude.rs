@@ -8,8 +8,8 @@
 pub use cgmr_data::{Demonstration, NamedDemonstration, parse_csv, read_csv, write_csv};
 
 // Learning.
-pub use cgmr_gmm::{ComponentScore, Criterion, EmConfig};
-pub use cgmr_sim::{CgmrConfig, CgmrConfigBuilder, LearnReport, StageTimings};
+pub use cgmr_gmm::{ComponentScore, Criterion, EmConfig, Scaling};
+pub use cgmr_sim::{CgmrConfig, CgmrConfigBuilder, LearnReport, Scales, StageTimings};
 
 // The model and running it.
 pub use cgmr_core::{
