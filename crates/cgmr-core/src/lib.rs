@@ -42,8 +42,9 @@ mod field;
 mod integrate;
 mod rollout;
 mod system;
-#[cfg(test)]
-mod test_fields;
+// Small fields for tests, here and in downstream crates' tests; not part of the API.
+#[doc(hidden)]
+pub mod test_fields;
 mod trajectory;
 
 pub use error::{

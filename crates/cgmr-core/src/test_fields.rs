@@ -1,9 +1,9 @@
-//! Fields for the unit tests of this crate.
+//! Fields for tests (this crate's and downstream ones'); hidden from the documentation.
 
 use crate::VectorField;
 
 /// `xdot = -x` in 2-D.
-pub(crate) struct Decay;
+pub struct Decay;
 
 impl VectorField for Decay {
     type Scratch = ();

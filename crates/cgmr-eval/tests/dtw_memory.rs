@@ -2,39 +2,10 @@
 //!
 //! The only test in this binary, so no other test allocates while it measures.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use cgmr_eval::{Path, dtw_distance, dtw_path};
 
-/// The system allocator, counting the bytes in use and their peak.
-struct Counting;
-
-static IN_USE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: every call forwards to `System` with the same arguments; the counters are
-// only statistics.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: the caller's contract for `alloc` is passed on unchanged.
-        let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            let now = IN_USE.fetch_add(layout.size(), Ordering::SeqCst) + layout.size();
-            PEAK.fetch_max(now, Ordering::SeqCst);
-        }
-        p
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: as for `alloc`.
-        unsafe { System.dealloc(ptr, layout) };
-        IN_USE.fetch_sub(layout.size(), Ordering::SeqCst);
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
+static GLOBAL: cgmr_testkit::CountingAllocator = cgmr_testkit::CountingAllocator;
 
 /// `n` points of a planar spiral arm of LASA's scale (mm).
 fn spiral(n: usize, phase: f64) -> Vec<f64> {
@@ -56,10 +27,7 @@ fn a_path_between_ten_thousand_and_a_thousand_points_stays_small() {
         Path::new(2, &demo).unwrap(),
     );
 
-    let before = IN_USE.load(Ordering::SeqCst);
-    PEAK.store(before, Ordering::SeqCst);
-    let alignment = dtw_path(a, b).unwrap();
-    let peak = PEAK.load(Ordering::SeqCst) - before;
+    let (alignment, peak) = cgmr_testkit::peak_bytes_during(|| dtw_path(a, b).unwrap());
 
     // 2 bits per cell (2.5 MB) + three rows of m f64 and m codes + the path (n + m pairs).
     let expected = n * m.div_ceil(4) + m * (3 * 8 + 1) + (n + m) * 16;

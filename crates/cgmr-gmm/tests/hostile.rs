@@ -2,8 +2,6 @@
 //! than the data before allocating anything sized by `K`, and seeded mutants of a model
 //! file give a typed error or a valid model within a time and an allocation bound.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::{Duration, Instant};
 
 use cgmr_gmm::{
@@ -13,61 +11,8 @@ use cgmr_gmm::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Counts the bytes each thread holds and the most it held (tests run on several threads;
-/// each one measures only its own allocations).
-struct CountingAllocator;
-
-thread_local! {
-    static HELD: Cell<isize> = const { Cell::new(0) };
-    static PEAK: Cell<isize> = const { Cell::new(0) };
-}
-
-fn record(delta: isize) {
-    // `try_with`: never panic inside the allocator, even while a thread shuts down.
-    let _ = HELD.try_with(|held| {
-        let now = held.get() + delta;
-        held.set(now);
-        let _ = PEAK.try_with(|peak| peak.set(peak.get().max(now)));
-    });
-}
-
-// SAFETY: every call is forwarded to the system allocator unchanged; the bookkeeping only
-// touches thread-local counters, which never allocate.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: same contract as ours.
-        let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            record(layout.size() as isize);
-        }
-        p
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as ours.
-        unsafe { System.dealloc(ptr, layout) };
-        record(-(layout.size() as isize));
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        // SAFETY: same contract as ours.
-        let p = unsafe { System.realloc(ptr, layout, new_size) };
-        if !p.is_null() {
-            record(new_size as isize - layout.size() as isize);
-        }
-        p
-    }
-}
-
 #[global_allocator]
-static ALLOCATOR: CountingAllocator = CountingAllocator;
-
-/// Runs `f` and returns its result with the most bytes it held at once on this thread.
-fn peak_during<T>(f: impl FnOnce() -> T) -> (T, usize) {
-    let start = HELD.with(Cell::get);
-    PEAK.with(|p| p.set(start));
-    let value = f();
-    let peak = PEAK.with(Cell::get) - start;
-    (value, peak.max(0) as usize)
-}
+static GLOBAL: cgmr_testkit::CountingAllocator = cgmr_testkit::CountingAllocator;
 
 /// 450 samples in 4-D (the size of one LASA motion's BIC sweep in the issue).
 fn samples() -> Vec<f64> {
@@ -80,7 +25,7 @@ fn samples() -> Vec<f64> {
 fn em_checks_k_against_the_data_before_allocating() {
     let data = samples();
     for k in [100_000, 1usize << 40, usize::MAX] {
-        let (result, peak) = peak_during(|| {
+        let (result, peak) = cgmr_testkit::peak_bytes_during(|| {
             let config = EmConfig::builder(k).build()?;
             config.fit(4, &data)
         });
@@ -92,8 +37,9 @@ fn em_checks_k_against_the_data_before_allocating() {
         assert!(peak < 64 * 1024, "K = {k}: {peak} bytes");
 
         let template = EmConfig::builder(1).build().unwrap();
-        let (result, peak) =
-            peak_during(|| select_components(1..=k, &template, 4, &data, Criterion::Bic));
+        let (result, peak) = cgmr_testkit::peak_bytes_during(|| {
+            select_components(1..=k, &template, 4, &data, Criterion::Bic)
+        });
         assert!(
             matches!(result, Err(GmmError::TooFewSamples { samples: 450, components }) if components == k),
             "K = {k}: {result:?}"
@@ -189,7 +135,8 @@ fn mutated_model_files_are_typed_errors_or_valid_models() {
     for _ in 0..4000 {
         let bytes = mutate(&good, &mut rng);
         let started = Instant::now();
-        let (result, peak) = peak_during(|| GaussianMixture::from_bytes(&bytes));
+        let (result, peak) =
+            cgmr_testkit::peak_bytes_during(|| GaussianMixture::from_bytes(&bytes));
         let elapsed = started.elapsed();
         // A hang detector, not a timing assert: a decode takes ~10 us, this is 10,000x that.
         assert!(

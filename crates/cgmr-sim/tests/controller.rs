@@ -2,8 +2,6 @@
 //! loop bit for bit, a moving goal is reached, ticks allocate nothing, bad sensor values are
 //! typed errors, and the stall rule waits for the motion to get going.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::Arc;
 
 use cgmr_core::{CoreError, Integrator, Outcome, RolloutConfig, distance};
@@ -11,33 +9,8 @@ use cgmr_data::Demonstration;
 use cgmr_region::Region;
 use cgmr_sim::{CgmrConfig, CgmrModel, Controller, SimError};
 
-/// Counts the allocations of the current thread (tests run on several threads).
-struct CountingAllocator;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
+static GLOBAL: cgmr_testkit::CountingAllocator = cgmr_testkit::CountingAllocator;
 
 /// Three demonstrations of a curved approach to the origin that wait at their start for
 /// 0.4 s, then move with smoothstep progress for 2 s, at 100 Hz.
@@ -224,7 +197,7 @@ fn ticks_allocate_nothing() {
         let mut x = vec![30.0, 0.0];
         let mut controller = model.controller(&x).unwrap();
         let mut v = [0.0; 2];
-        let before = allocations();
+        let before = cgmr_testkit::allocations();
         for i in 0..3000 {
             let dt = if i % 2 == 0 { 1e-3 } else { 2e-3 };
             controller.tick(&x, dt, &mut v).unwrap();
@@ -237,7 +210,7 @@ fn ticks_allocate_nothing() {
             }
         }
         assert!(controller.tick(&[f64::NAN, 0.0], 1e-3, &mut v).is_err());
-        assert_eq!(allocations(), before, "stall = {stall:?}");
+        assert_eq!(cgmr_testkit::allocations(), before, "stall = {stall:?}");
     }
 }
 

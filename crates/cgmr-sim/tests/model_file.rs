@@ -1,8 +1,6 @@
 //! Models survive a save/load round trip exactly; hostile files are rejected with typed
 //! errors, and a mutated file that loads is a model whose rollouts converge.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::time::{Duration, Instant};
 
 use cgmr_core::{CoreError, RolloutConfig};
@@ -12,33 +10,8 @@ use cgmr_gmm::GmmError;
 use cgmr_region::RegionError;
 use cgmr_sim::{CgmrConfig, CgmrModel, SimError};
 
-/// Counts the bytes the current thread allocates (tests run on several threads).
-struct CountingAllocator;
-
-thread_local! {
-    static ALLOCATED: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATED.with(|c| c.set(c.get().saturating_add(layout.size())));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATED.with(|c| c.set(c.get().saturating_add(new_size)));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
-
-fn allocated() -> usize {
-    ALLOCATED.with(Cell::get)
-}
+static GLOBAL: cgmr_testkit::CountingAllocator = cgmr_testkit::CountingAllocator;
 
 fn demos() -> Vec<Demonstration> {
     SyntheticConfig::builder()
@@ -217,9 +190,9 @@ fn a_mutated_model_file_is_rejected_or_converges() {
     for i in 0..3000 {
         let mutant = mutator.mutate(&bytes);
         let clock = Instant::now();
-        let before = allocated();
+        let before = cgmr_testkit::allocated_bytes();
         let decoded = CgmrModel::from_bytes(&mutant);
-        largest_decode = largest_decode.max(allocated() - before);
+        largest_decode = largest_decode.max(cgmr_testkit::allocated_bytes() - before);
         match decoded {
             Err(_) => rejected += 1,
             Ok(m) => {

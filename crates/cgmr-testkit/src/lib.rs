@@ -18,7 +18,14 @@
 //! Tests that need the LASA files (never committed: their licence forbids it) call
 //! [`lasa_dir`], which finds them where every cgmr tool does and skips the test, loudly,
 //! when they are absent, except under CI, where a missing dataset fails the test.
+//!
+//! [`CountingAllocator`] counts allocations and bytes per thread, for the tests of
+//! allocation-free hot paths and memory bounds.
 #![warn(missing_docs)]
+
+mod alloc;
+
+pub use alloc::{CountingAllocator, allocated_bytes, allocations, peak_bytes_during};
 
 use std::path::PathBuf;
 

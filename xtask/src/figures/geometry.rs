@@ -574,19 +574,7 @@ mod tests {
         assert!(shaded_runs(&EXTENT, 10, |_| None).is_empty());
     }
 
-    /// `xdot = -x`.
-    struct Decay;
-    impl VectorField for Decay {
-        type Scratch = ();
-        fn dim(&self) -> usize {
-            2
-        }
-        fn scratch(&self) {}
-        fn velocity(&self, x: &[f64], out: &mut [f64], _: &mut ()) {
-            out[0] = -x[0];
-            out[1] = -x[1];
-        }
-    }
+    use cgmr_core::test_fields::Decay;
 
     #[test]
     fn streamlines_follow_the_field_and_stay_in_the_extent() {
