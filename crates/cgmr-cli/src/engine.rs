@@ -104,12 +104,13 @@ pub fn criterion(arg: Option<CriterionArg>) -> Criterion {
     }
 }
 
-/// Learns a model.
+/// Learns a model, calling `on_component` after each `K` of the sweep.
 pub fn learn(
     config: &CgmrConfig,
     demos: &[Demonstration],
+    on_component: &mut dyn FnMut(&ComponentScore),
 ) -> Result<(CgmrModel, LearnReport), cgmr::Error> {
-    Ok(config.learn(demos)?)
+    Ok(config.learn_with_progress(demos, on_component)?)
 }
 
 /// The library's rollout configuration for the command line's options: the model's own

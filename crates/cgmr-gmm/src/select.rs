@@ -212,6 +212,21 @@ impl SelectionConfig {
         dim: usize,
         data: &[f64],
     ) -> Result<ModelSelection, GmmError> {
+        self.select_with_progress(em, dim, data, &mut |_| {})
+    }
+
+    /// [`SelectionConfig::select`], calling `on_fit` with the scores of each `K` as soon as
+    /// its fit is done (for a progress display; the sweep's result does not depend on it).
+    ///
+    /// # Errors
+    /// As [`SelectionConfig::select`].
+    pub fn select_with_progress(
+        &self,
+        em: &EmConfig,
+        dim: usize,
+        data: &[f64],
+        on_fit: &mut dyn FnMut(&ComponentScore),
+    ) -> Result<ModelSelection, GmmError> {
         let (start, end) = (*self.components.start(), *self.components.end());
         let n = validate_data(dim, data)?;
         check_components_for(n, end)?;
@@ -255,6 +270,7 @@ impl SelectionConfig {
             } else {
                 since_best += 1;
             }
+            on_fit(&score);
             scores.push(score);
             if self.patience.is_some_and(|p| since_best >= p) && k < end {
                 stopped_early = true;

@@ -294,3 +294,23 @@ fn early_stopping_stops_once_patience_fits_did_not_improve_on_the_best() {
         })
     ));
 }
+
+#[test]
+fn progress_sees_every_fit_in_order_and_changes_nothing() {
+    let data = three_in_2d().sample(300, 5);
+    let em = EmConfig::builder(1).seed(1).build().unwrap();
+    let config = SelectionConfig::builder()
+        .components(1..=6)
+        .patience(Some(2))
+        .build()
+        .unwrap();
+    let mut seen = Vec::new();
+    let observed = config
+        .select_with_progress(&em, 2, &data, &mut |s| seen.push(s.clone()))
+        .unwrap();
+    assert_eq!(seen, observed.scores);
+    let plain = config.select(&em, 2, &data).unwrap();
+    assert_eq!(observed.scores, plain.scores);
+    assert_eq!(observed.best_model, plain.best_model);
+    assert_eq!(observed.stopped_early, plain.stopped_early);
+}

@@ -42,18 +42,20 @@ pub fn run(args: &LearnArgs) -> Result<(), CliError> {
         args.demos.display()
     ))?;
 
-    // A spinner (drawn only when standard error is a terminal): the sweep takes
-    // milliseconds to seconds, and learning reports every K when it is done.
-    let (lo, hi) = (config.components().start(), config.components().end());
-    let spinner = ProgressBar::new_spinner()
+    // A progress bar over the K sweep (drawn only when standard error is a terminal),
+    // advanced by learning after each K.
+    let (lo, hi) = (*config.components().start(), *config.components().end());
+    let bar = ProgressBar::new((hi + 1 - lo) as u64)
         .with_style(
-            ProgressStyle::with_template("{spinner} {msg} [{elapsed}]")
-                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            ProgressStyle::with_template("{bar:30} K {pos}/{len} {msg} [{elapsed}]")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
         )
         .with_message(format!("fitting mixtures for K = {lo}..{hi}"));
-    spinner.enable_steady_tick(Duration::from_millis(100));
-    let learned = engine::learn(&config, &demos);
-    spinner.finish_and_clear();
+    bar.enable_steady_tick(Duration::from_millis(100));
+    let learned = engine::learn(&config, &demos, &mut |score| {
+        bar.set_position((score.n_components + 1 - lo) as u64);
+    });
+    bar.finish_and_clear();
     let (model, report) = learned.map_err(CliError::library("learning"))?;
 
     model.save(&args.output).map_err(|e| CliError::WriteModel {

@@ -9,7 +9,7 @@ mod report;
 use std::time::Instant;
 
 use cgmr_data::{Demonstration, joint_matrix};
-use cgmr_gmm::{EmConfig, Init, Scaling, SelectionConfig};
+use cgmr_gmm::{ComponentScore, EmConfig, Init, Scaling, SelectionConfig};
 use cgmr_region::DemonstrationArea;
 
 pub use config::{CgmrConfig, CgmrConfigBuilder};
@@ -33,6 +33,19 @@ impl CgmrConfig {
     /// for a derived scale or rate that is not finite (time stamps near the limits of
     /// `f64`).
     pub fn learn(&self, demos: &[Demonstration]) -> Result<(CgmrModel, LearnReport), SimError> {
+        self.learn_with_progress(demos, &mut |_| {})
+    }
+
+    /// [`CgmrConfig::learn`], calling `on_component` with the scores of each `K` of the
+    /// sweep as soon as its fit is done (the command line draws its progress bar with it).
+    ///
+    /// # Errors
+    /// As [`CgmrConfig::learn`].
+    pub fn learn_with_progress(
+        &self,
+        demos: &[Demonstration],
+        on_component: &mut dyn FnMut(&ComponentScore),
+    ) -> Result<(CgmrModel, LearnReport), SimError> {
         let start = Instant::now();
         let first = demos.first().ok_or(SimError::NoDemonstrations)?;
         let m = first.dim();
@@ -89,7 +102,7 @@ impl CgmrConfig {
             .criterion(self.criterion)
             .patience(self.early_stop)
             .build()?
-            .select(&em, 2 * m, &data)?;
+            .select_with_progress(&em, 2 * m, &data, on_component)?;
         let selection_time = selection_start.elapsed();
         let n_components = sweep.best_model.n_components();
         let largest_tried = sweep.scores.last().map_or(n_components, |s| s.n_components);
