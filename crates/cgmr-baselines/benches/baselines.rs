@@ -3,34 +3,24 @@
 use cgmr_baselines::{ClfConfig, ClfDmField, Objective, SedsConfig};
 use cgmr_core::VectorField;
 use cgmr_data::Demonstration;
+use cgmr_data::synthetic::SyntheticConfig;
 use cgmr_gmm::EmConfig;
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn demos() -> Vec<Demonstration> {
-    (0..3)
-        .map(|i| {
-            let times: Vec<f64> = (0..100).map(|j| j as f64 * 0.03).collect();
-            let positions = times
-                .iter()
-                .flat_map(|t| {
-                    let s = (-1.5 * t).exp();
-                    [s * (10.0 + i as f64), s * 6.0 * (2.0 * t).cos()]
-                })
-                .collect();
-            Demonstration::from_positions(times, positions, 2).unwrap()
-        })
-        .collect()
+    SyntheticConfig::builder()
+        .samples(100)
+        .dt(0.03)
+        .scale(10.0)
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap()
 }
 
 fn bench(c: &mut Criterion) {
     let demos = demos();
-    let mut data = Vec::new();
-    for d in &demos {
-        for i in 0..d.len() {
-            data.extend_from_slice(d.position(i));
-            data.extend_from_slice(d.velocity(i));
-        }
-    }
+    let data = cgmr_data::joint_matrix(&demos).unwrap();
     let (em, _) = EmConfig::builder(5).build().unwrap().fit(4, &data).unwrap();
     let mut group = c.benchmark_group("learn");
     group.sample_size(10);

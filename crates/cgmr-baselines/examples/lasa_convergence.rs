@@ -105,13 +105,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let starts = grid_starts(&full, 10);
         let m = demos[0].dim();
         let t = Instant::now();
-        let mut data = Vec::new();
-        for d in &demos {
-            for i in 0..d.len() {
-                data.extend_from_slice(d.position(i));
-                data.extend_from_slice(d.velocity(i));
-            }
-        }
+        let data = cgmr_data::joint_matrix(&demos)?;
         let selection = select_components(
             1..=15,
             &EmConfig::builder(1).seed(seed).build()?,

@@ -18,31 +18,13 @@
 //!
 //! ```
 //! use cgmr_baselines::{ClfConfig, ClfDmField, SedsConfig};
-//! use cgmr_data::Demonstration;
+//! use cgmr_data::{joint_matrix, synthetic::SyntheticConfig};
 //! use cgmr_gmm::EmConfig;
 //! use cgmr_core::{RolloutConfig, rollout};
 //!
-//! // Three demonstrations of a curved approach to the origin, made up here.
-//! let demos: Vec<Demonstration> = (0..3)
-//!     .map(|i| {
-//!         let times: Vec<f64> = (0..100).map(|j| j as f64 * 0.03).collect();
-//!         let positions = times
-//!             .iter()
-//!             .flat_map(|t| {
-//!                 let s = (-1.5 * t).exp();
-//!                 [s * (10.0 + i as f64), s * 6.0 * (2.0 * t).cos()]
-//!             })
-//!             .collect();
-//!         Demonstration::from_positions(times, positions, 2)
-//!     })
-//!     .collect::<Result<_, _>>()?;
-//! let mut data = Vec::new();
-//! for d in &demos {
-//!     for i in 0..d.len() {
-//!         data.extend_from_slice(d.position(i));
-//!         data.extend_from_slice(d.velocity(i));
-//!     }
-//! }
+//! // Three made-up demonstrations of a curved approach to the origin, 3 s at 30 ms.
+//! let demos = SyntheticConfig::builder().samples(100).dt(0.03).scale(10.0).build()?.generate()?;
+//! let data = joint_matrix(&demos)?;
 //! let (em, _) = EmConfig::builder(3).build()?.fit(4, &data)?;
 //!
 //! let (seds, report) = SedsConfig::builder().build()?.learn(&demos, &em)?;

@@ -281,6 +281,7 @@ pub struct TrainedMethod {
 mod tests {
     use super::*;
     use cgmr_core::RolloutConfig;
+    use cgmr_data::synthetic::SyntheticConfig;
 
     #[test]
     fn names_round_trip_and_unknown_names_list_the_rows() {
@@ -301,19 +302,13 @@ mod tests {
     }
 
     fn demos() -> Vec<Demonstration> {
-        (0..3)
-            .map(|i| {
-                let times: Vec<f64> = (0..150).map(|j| j as f64 * 0.02).collect();
-                let positions = times
-                    .iter()
-                    .flat_map(|t| {
-                        let s = (-1.2 * t).exp();
-                        [20.0 * s + i as f64, 10.0 * s * (1.5 * t).cos()]
-                    })
-                    .collect();
-                Demonstration::from_positions(times, positions, 2)
-            })
-            .collect::<Result<_, _>>()
+        SyntheticConfig::builder()
+            .samples(150)
+            .dt(0.02)
+            .scale(20.0)
+            .build()
+            .unwrap()
+            .generate()
             .unwrap()
     }
 

@@ -18,14 +18,11 @@ use cgmr_gmm::{EmConfig, ModelSelection, SelectionConfig};
 /// `[x1, x2, v1, v2]` rows of the first three demonstrations, every 10th sample.
 fn joint_rows(dir: &str, name: &str) -> Result<Vec<f64>, Box<dyn std::error::Error>> {
     let motion = lasa::load_motion(dir, name)?;
-    let mut rows = Vec::new();
-    for demo in motion.demos.iter().take(3) {
-        for i in (0..demo.len()).step_by(10) {
-            rows.extend_from_slice(demo.position(i));
-            rows.extend_from_slice(demo.velocity(i));
-        }
-    }
-    Ok(rows)
+    let training = motion.demos[..3]
+        .iter()
+        .map(|d| d.subsample(10))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(cgmr_data::joint_matrix(&training)?)
 }
 
 /// Tallies of one mode over every motion and seed.

@@ -4,6 +4,7 @@ use std::path::{Path, PathBuf};
 
 use cgmr_core::{RolloutConfig, Trajectory};
 use cgmr_data::Demonstration;
+use cgmr_data::synthetic::SyntheticConfig;
 use cgmr_eval::Summary;
 use cgmr_sim::{CgmrConfig, CgmrModel};
 
@@ -17,21 +18,14 @@ fn out_dir(test: &str) -> PathBuf {
     dir
 }
 
-/// Three made-up curved approaches to the origin (as in cgmr-sim's doctest).
+/// `count` made-up curved approaches to the origin (the generator's defaults otherwise).
 fn synthetic_demos(count: usize) -> Vec<Demonstration> {
-    (0..count)
-        .map(|i| {
-            let times: Vec<f64> = (0..200).map(|j| j as f64 * 0.01).collect();
-            let positions = times
-                .iter()
-                .flat_map(|t| {
-                    let s = (-1.5 * t).exp();
-                    [10.0 * s + i as f64 * 0.5, 5.0 * s * (2.0 * t).cos()]
-                })
-                .collect();
-            Demonstration::from_positions(times, positions, 2).unwrap()
-        })
-        .collect()
+    SyntheticConfig::builder()
+        .demos(count)
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap()
 }
 
 fn learn(demos: &[Demonstration]) -> CgmrModel {

@@ -2,43 +2,29 @@
 #![allow(dead_code)]
 
 use cgmr_data::Demonstration;
+use cgmr_data::synthetic::SyntheticConfig;
 use cgmr_gmm::{EmConfig, GaussianMixture};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Three noisy demonstrations of a curved 2-D approach to `target`.
+/// Three noisy demonstrations of a curved 2-D approach to `target` (3 s at 30 ms).
 pub fn curved_demos(target: [f64; 2]) -> Vec<Demonstration> {
-    let mut rng = ChaCha8Rng::seed_from_u64(11);
-    (0..3)
-        .map(|i| {
-            let times: Vec<f64> = (0..100).map(|j| j as f64 * 0.03).collect();
-            let positions = times
-                .iter()
-                .flat_map(|t| {
-                    let s = (-1.5 * t).exp();
-                    let noise: [f64; 2] =
-                        [rng.random_range(-0.1..0.1), rng.random_range(-0.1..0.1)];
-                    [
-                        target[0] + s * (10.0 + i as f64 + noise[0]),
-                        target[1] + s * (6.0 * (2.0 * t).cos() + noise[1]),
-                    ]
-                })
-                .collect();
-            Demonstration::from_positions(times, positions, 2).unwrap()
-        })
-        .collect()
+    SyntheticConfig::builder()
+        .samples(100)
+        .dt(0.03)
+        .scale(10.0)
+        .target(target.to_vec())
+        .noise(0.01)
+        .seed(11)
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap()
 }
 
 /// Rows `[x, xdot]` of the demonstrations.
 pub fn joint_data(demos: &[Demonstration]) -> Vec<f64> {
-    let mut data = Vec::new();
-    for d in demos {
-        for i in 0..d.len() {
-            data.extend_from_slice(d.position(i));
-            data.extend_from_slice(d.velocity(i));
-        }
-    }
-    data
+    cgmr_data::joint_matrix(demos).unwrap()
 }
 
 /// The baselines' target (mean of the demonstrations' last points) and scales: RMS

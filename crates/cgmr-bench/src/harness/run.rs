@@ -350,21 +350,18 @@ struct JobOutput {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cgmr_data::synthetic::{Shape, SyntheticConfig};
 
     fn synthetic_motion(name: &str, demos: usize) -> LasaMotion {
-        let demos = (0..demos)
-            .map(|i| {
-                let times: Vec<f64> = (0..120).map(|j| j as f64 * 0.025).collect();
-                let positions = times
-                    .iter()
-                    .flat_map(|t| {
-                        let s = (-1.3 * t).exp();
-                        [-30.0 * s + i as f64, 15.0 * s * (1.1 * t).sin() + 8.0 * s]
-                    })
-                    .collect();
-                Demonstration::from_positions(times, positions, 2)
-            })
-            .collect::<Result<_, _>>()
+        let demos = SyntheticConfig::builder()
+            .shape(Shape::SCurve)
+            .demos(demos)
+            .samples(120)
+            .dt(0.025)
+            .scale(30.0)
+            .build()
+            .unwrap()
+            .generate()
             .unwrap();
         LasaMotion {
             name: name.to_owned(),
