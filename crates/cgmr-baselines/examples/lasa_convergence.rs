@@ -25,8 +25,9 @@ use std::time::{Duration, Instant};
 use cgmr_baselines::{
     ClfConfig, ClfDmField, Initialisation, ORIGINAL_KAPPA0, ORIGINAL_RHO0, Objective, SedsConfig,
 };
-use cgmr_core::{RolloutConfig, Tolerance, VectorField, rollout};
+use cgmr_core::{RolloutConfig, Tolerance, VectorField, distance, rollout};
 use cgmr_data::{Demonstration, lasa};
+use cgmr_eval::{data_diagonal, grid_starts};
 use cgmr_gmm::{Criterion, EmConfig, select_components};
 
 const LABELS: [&str; 4] = ["SEDS-L", "SEDS-MSE", "CLF0", "CLF3"];
@@ -100,7 +101,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .build()?;
         let grid = RolloutConfig::builder()
             .max_time(cap)
-            .tolerance(Tolerance::Absolute(0.01 * diagonal(&full)))
+            .tolerance(Tolerance::Absolute(0.01 * data_diagonal(&full)))
             .build()?;
         let starts = grid_starts(&full, 10);
         let m = demos[0].dim();
@@ -271,14 +272,6 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|a| a * a).sum::<f64>().sqrt()
 }
 
-fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
-}
-
 fn median(mut values: Vec<f64>) -> f64 {
     values.sort_by(f64::total_cmp);
     let n = values.len();
@@ -289,39 +282,4 @@ fn median(mut values: Vec<f64>) -> f64 {
     } else {
         0.5 * (values[n / 2 - 1] + values[n / 2])
     }
-}
-
-/// Lower and upper corners of the demonstrations' bounding box.
-fn bounding_box(demos: &[Demonstration]) -> (Vec<f64>, Vec<f64>) {
-    let m = demos[0].dim();
-    let (mut lower, mut upper) = (vec![f64::INFINITY; m], vec![f64::NEG_INFINITY; m]);
-    for demo in demos {
-        for i in 0..demo.len() {
-            for (d, x) in demo.position(i).iter().enumerate() {
-                lower[d] = lower[d].min(*x);
-                upper[d] = upper[d].max(*x);
-            }
-        }
-    }
-    (lower, upper)
-}
-
-fn diagonal(demos: &[Demonstration]) -> f64 {
-    let (lower, upper) = bounding_box(demos);
-    distance(&lower, &upper)
-}
-
-/// `per_side x per_side` starts (2-D, corners included) over 3x the bounding box, centred.
-fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
-    let (lower, upper) = bounding_box(demos);
-    let axis = |d: usize| -> Vec<f64> {
-        let (centre, half) = (0.5 * (lower[d] + upper[d]), 1.5 * (upper[d] - lower[d]));
-        (0..per_side)
-            .map(|i| centre - half + 2.0 * half * i as f64 / (per_side - 1) as f64)
-            .collect()
-    };
-    let (xs, ys) = (axis(0), axis(1));
-    xs.iter()
-        .flat_map(|x| ys.iter().map(move |y| vec![*x, *y]))
-        .collect()
 }

@@ -218,7 +218,7 @@ pub struct GridCheck {
 
 /// Fraction of the data's bounding-box diagonal within which a grid rollout has arrived
 /// (the benchmark protocol's).
-const GRID_TOLERANCE_FRACTION: f64 = 0.01;
+const GRID_TOLERANCE_FRACTION: f64 = cgmr::eval::DEFAULT_TOLERANCE_FRACTION;
 
 /// Evaluates `model` against `demos`: one reproduction from each start, and `per_side^m`
 /// grid starts over 3x the data's box (none for 0).

@@ -51,9 +51,38 @@ pub fn common_dim(demos: &[Demonstration]) -> Result<usize, DataError> {
     }
 }
 
+/// The per-coordinate minimum and maximum of every position of the demonstrations with the
+/// first one's dimension (others are skipped); `None` without demonstrations.
+pub fn bounding_box(demos: &[Demonstration]) -> Option<(Vec<f64>, Vec<f64>)> {
+    let m = demos.first()?.dim();
+    let mut lower = vec![f64::INFINITY; m];
+    let mut upper = vec![f64::NEG_INFINITY; m];
+    for demo in demos.iter().filter(|d| d.dim() == m) {
+        for p in demo.positions().chunks_exact(m) {
+            for ((lo, hi), x) in lower.iter_mut().zip(upper.iter_mut()).zip(p) {
+                *lo = lo.min(*x);
+                *hi = hi.max(*x);
+            }
+        }
+    }
+    Some((lower, upper))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_box_spans_every_position() {
+        let a =
+            Demonstration::from_positions(vec![0.0, 1.0], vec![0.0, 2.0, -1.0, 5.0], 2).unwrap();
+        let b = Demonstration::from_positions(vec![0.0, 1.0], vec![3.0, 0.0, 1.0, 1.0], 2).unwrap();
+        assert_eq!(
+            bounding_box(&[a, b]),
+            Some((vec![-1.0, 0.0], vec![3.0, 5.0]))
+        );
+        assert_eq!(bounding_box(&[]), None);
+    }
 
     #[test]
     fn rows_follow_demonstrations_and_mixed_dimensions_are_named() {

@@ -45,5 +45,5 @@ pub mod synthetic;
 pub use csv::{NamedDemonstration, parse_csv, read_csv, write_csv};
 pub use demonstration::Demonstration;
 pub use error::{Array, CsvProblem, DataError, Field, LasaItem, LasaProblem, MatProblem};
-pub use joint::{common_dim, joint_matrix};
+pub use joint::{bounding_box, common_dim, joint_matrix};
 pub use lasa::{LasaMotion, load_file, load_motion};

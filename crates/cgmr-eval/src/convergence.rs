@@ -20,7 +20,7 @@ pub fn grid_starts(demos: &[Demonstration], per_side: usize) -> Vec<Vec<f64>> {
     if per_side == 0 {
         return Vec::new();
     }
-    let Some((lower, upper)) = bounding_box(demos) else {
+    let Some((lower, upper)) = cgmr_data::bounding_box(demos) else {
         return Vec::new();
     };
     let m = lower.len();
@@ -72,11 +72,15 @@ pub fn grid_size(per_side: usize, dim: usize) -> Option<usize> {
         .filter(|&n| n <= MAX_GRID_STARTS)
 }
 
+/// The benchmark protocol's arrival tolerance as a fraction: of the start's distance to the
+/// target for a reproduction, of [`data_diagonal`] for a grid start.
+pub const DEFAULT_TOLERANCE_FRACTION: f64 = 0.01;
+
 /// The diagonal of the bounding box of every demonstrated position (0 for no data). The
 /// grid's arrival tolerance is a fraction of it: a fraction of each start's own distance
 /// would ask a start on the target itself to get within a fraction of zero.
 pub fn data_diagonal(demos: &[Demonstration]) -> f64 {
-    let Some((lower, upper)) = bounding_box(demos) else {
+    let Some((lower, upper)) = cgmr_data::bounding_box(demos) else {
         return 0.0;
     };
     lower
@@ -85,23 +89,6 @@ pub fn data_diagonal(demos: &[Demonstration]) -> f64 {
         .map(|(l, u)| (u - l) * (u - l))
         .sum::<f64>()
         .sqrt()
-}
-
-/// The per-coordinate minimum and maximum of every position of the demonstrations with the
-/// first one's dimension; `None` without demonstrations.
-fn bounding_box(demos: &[Demonstration]) -> Option<(Vec<f64>, Vec<f64>)> {
-    let m = demos.first()?.dim();
-    let mut lower = vec![f64::INFINITY; m];
-    let mut upper = vec![f64::NEG_INFINITY; m];
-    for demo in demos.iter().filter(|d| d.dim() == m) {
-        for p in demo.positions().chunks_exact(m) {
-            for ((lo, hi), x) in lower.iter_mut().zip(upper.iter_mut()).zip(p) {
-                *lo = lo.min(*x);
-                *hi = hi.max(*x);
-            }
-        }
-    }
-    Some((lower, upper))
 }
 
 /// Where a rollout from the grid that did not converge stopped.

@@ -46,8 +46,8 @@ mod stats;
 mod velocity;
 
 pub use convergence::{
-    ConvergenceCheck, GRID_BOX_SCALE, MAX_GRID_STARTS, StopPoint, check_convergence, data_diagonal,
-    grid_size, grid_starts,
+    ConvergenceCheck, DEFAULT_TOLERANCE_FRACTION, GRID_BOX_SCALE, MAX_GRID_STARTS, StopPoint,
+    check_convergence, data_diagonal, grid_size, grid_starts,
 };
 pub use dtw::{DtwAlignment, MAX_ALIGNMENT_CELLS, dtw_distance, dtw_path};
 pub use error::{EvalError, Input, Metric};

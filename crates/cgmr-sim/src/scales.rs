@@ -96,15 +96,8 @@ impl Scales {
             .flat_map(|d| d.times().windows(2).map(|w| w[1] - w[0]))
             .collect();
         let sample_interval = median(&mut intervals);
-        let (mut lower, mut upper) = (vec![f64::INFINITY; dim], vec![f64::NEG_INFINITY; dim]);
-        for demo in demos {
-            for p in demo.positions().chunks_exact(dim) {
-                for ((lo, hi), &v) in lower.iter_mut().zip(upper.iter_mut()).zip(p) {
-                    *lo = lo.min(v);
-                    *hi = hi.max(v);
-                }
-            }
-        }
+        // `demos` is not empty (checked above), so there is a box.
+        let (lower, upper) = cgmr_data::bounding_box(demos).unwrap_or_default();
         let scales = Scales {
             time: time_override.unwrap_or_else(|| median(&mut durations)),
             sample_interval,

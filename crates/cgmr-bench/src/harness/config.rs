@@ -66,7 +66,7 @@ impl BenchConfig {
             stall_fraction: 0.05,
             gmr_time_cap_factor: 4.0,
             dt: 0.002,
-            tolerance_fraction: 0.01,
+            tolerance_fraction: cgmr_eval::DEFAULT_TOLERANCE_FRACTION,
             grid: 10,
             keep_figures: false,
         }
