@@ -1,10 +1,9 @@
 //! What a panel shows, in data coordinates: the extent, region cells, streamlines,
 //! demonstrations, rollouts, the target.
 //!
-//! TODO(lead): `xtask/src/figures.rs` has a fuller version of this geometry (clipping,
-//! thinning, arrowheads) for 2-D only; both should use one copy in a library (see the
-//! report). This is the minimal version the command line needs, for any plane of an
-//! `m`-dimensional model: the field and the regions are drawn on the slice through the
+//! The benchmark's figures (`xtask/src/figures/`) draw a fuller 2-D version (clipping,
+//! thinning, arrowheads) for the paper's layouts; this is the minimal version the command
+//! line needs, for any plane of an `m`-dimensional model: the field and the regions are drawn on the slice through the
 //! target (the other coordinates fixed at the target's), curves are projected.
 
 use cgmr::prelude::*;
