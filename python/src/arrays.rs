@@ -60,9 +60,10 @@ pub fn matrix(object: &Bound<'_, PyAny>, what: &str) -> PyResult<(usize, usize, 
         .map_err(|e: PyErr| shape_error(object, what, 2, &e))?;
     let view = array.as_array();
     let (n, m) = view.dim();
-    let data = match array.as_slice() {
-        Ok(slice) => slice.to_vec(),
-        Err(_) => view.iter().copied().collect(),
+    // `as_slice` accepts Fortran order too; only C order is row-major.
+    let data = match view.as_slice() {
+        Some(slice) => slice.to_vec(),
+        None => view.iter().copied().collect(),
     };
     Ok((n, m, data))
 }

@@ -73,6 +73,15 @@ impl Controller {
         out: Option<&Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         self.load_state(x)?;
+        if let Some(out) = out
+            && out.len() != self.velocity.len()
+        {
+            return Err(input_error(format!(
+                "out has {} values, expected {}",
+                out.len(),
+                self.velocity.len()
+            )));
+        }
         let tick = self
             .inner
             .tick(&self.state, dt, &mut self.velocity)
@@ -80,13 +89,6 @@ impl Controller {
         self.last = Some(tick);
         match out {
             Some(out) => {
-                if out.len() != self.velocity.len() {
-                    return Err(input_error(format!(
-                        "out has {} values, expected {}",
-                        out.len(),
-                        self.velocity.len()
-                    )));
-                }
                 let mut writable = out.try_readwrite()?;
                 let slice = writable
                     .as_slice_mut()
