@@ -66,3 +66,16 @@ def test_learn_rejects_what_is_not_a_demonstration(demos):
         cgmr.learn([])
     with pytest.raises(cgmr.InputError, match="iterable"):
         cgmr.learn(3)
+
+
+def test_the_stub_file_names_every_public_item():
+    # The .pyi must not drift from the module: every public name of _cgmr is stubbed.
+    import pathlib
+
+    import cgmr._cgmr as native
+
+    stub = (pathlib.Path(cgmr.__file__).parent / "_cgmr.pyi").read_text()
+    for name in dir(native):
+        if not name.startswith("__"):
+            assert f"{name}" in stub, name
+    assert (pathlib.Path(cgmr.__file__).parent / "py.typed").exists()
