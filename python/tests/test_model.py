@@ -212,3 +212,17 @@ def test_learning_does_not_depend_on_units():
     v_small = model_small.gmr.predict(X * 1e-3) * 1e3
     v_large = model_large.gmr.predict(X)
     np.testing.assert_allclose(v_small, v_large, rtol=0, atol=1e-9 * np.abs(v_large).max())
+
+
+def test_velocity_rejects_an_omega_outside_0_1(learned):
+    model, _ = learned
+    for omega in [-0.1, 1.5, np.nan]:
+        with pytest.raises(cgmr.InputError, match="omega"):
+            model.velocity([[1.0, 2.0]], omega)
+
+
+def test_the_package_docstring_example_runs():
+    import doctest
+
+    failures, tried = doctest.testmod(cgmr, verbose=False)
+    assert tried > 0 and failures == 0
