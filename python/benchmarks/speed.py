@@ -16,6 +16,7 @@ import statistics
 import subprocess
 import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -63,6 +64,8 @@ def timed(function, repeat: int = 1) -> float:
 
 
 def main() -> None:
+    # scikit-learn warns when a large K does not converge within max_iter; it is timed anyway.
+    warnings.filterwarnings("ignore", module="sklearn")
     demos = demonstrations()
     joint = np.vstack([np.c_[d.x, d.v] for d in demos])
     model, report = cgmr.learn(demos)
@@ -98,7 +101,7 @@ def main() -> None:
         f"cgmr.GaussianMixture fit, K = {K}": ("fit", lambda: cgmr.GaussianMixture(K, random_state=0).fit(joint), 3),
         f"scikit-learn GaussianMixture fit, K = {K}": ("fit", lambda: SkMixture(K, random_state=0).fit(joint), 3),
         f"gmr GMM.from_samples, K = {K}": ("fit", lambda: gmr.GMM(K, random_state=0).from_samples(joint), 3),
-        "cgmr Controller.step(x, dt, out=v)": ("step", lambda: controller.step(x, 0.002, out=out), 20_000),
+        "cgmr Controller.step(x, dt, v) (into v)": ("step", lambda: controller.step(x, 0.002, out), 20_000),
         "cgmr Controller.step(x, dt)": ("step", lambda: controller.step(x, 0.002), 20_000),
         f"cgmr Gmr.predict(x), K = {K}": ("step", lambda: cg_regression.predict(x), 20_000),
         f"gmr GMM.predict([0, 1], x), K = {K}": ("step", lambda: gmr_mixture.predict([0, 1], x_row), 2_000),

@@ -3,6 +3,7 @@
 use std::sync::Arc;
 
 use cgmr::sim::{CgmrModel, Controller as RustController, Tick};
+use numpy::npyffi::NPY_ARRAY_WRITEABLE;
 use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
@@ -14,8 +15,9 @@ use crate::model::region_code;
 /// measured state ``x`` and the control period ``dt``, once per period. It keeps the time,
 /// the activation ``omega`` and the target ball of the motion.
 ///
-/// ``step(x, dt, out=v)`` writes into a float64 array ``v`` of ``m`` values instead of
-/// allocating one (the fastest way to call it).
+/// ``step(x, dt, v)`` writes into a float64 array ``v`` of ``m`` values instead of
+/// allocating one: the fastest way to call it (positionally; a keyword argument costs
+/// about 100 ns more to parse).
 #[pyclass(module = "cgmr")]
 pub struct Controller {
     inner: RustController<Arc<CgmrModel>>,
@@ -39,24 +41,57 @@ impl Controller {
     /// Copies `x` into the state buffer: the fast path for a contiguous float64 array,
     /// any array-like otherwise.
     fn load_state(&mut self, x: &Bound<'_, PyAny>) -> PyResult<()> {
-        if let Ok(array) = x.cast::<PyArray1<f64>>() {
-            let Ok(readonly) = array.try_readonly() else {
-                return Err(input_error("x is being written elsewhere"));
-            };
-            if let Ok(slice) = readonly.as_slice() {
-                if slice.len() != self.state.len() {
-                    return Err(input_error(format!(
-                        "x has {} coordinates, expected {}",
-                        slice.len(),
-                        self.state.len()
-                    )));
-                }
-                self.state.copy_from_slice(slice);
-                return Ok(());
+        if let Ok(array) = x.cast::<PyArray1<f64>>()
+            && array.len() == self.state.len()
+            && array.is_c_contiguous()
+        {
+            // SAFETY: a C-contiguous float64 array of `len` values starts at `data()`; the
+            // bytes are copied (no alignment needed) while the GIL is held, so no Python
+            // code can resize or free the array meanwhile. This skips rust-numpy's borrow
+            // tracking, which costs more than the tick itself; no reference to the array's
+            // memory outlives the copy.
+            unsafe {
+                std::ptr::copy_nonoverlapping(
+                    array.data().cast::<u8>(),
+                    self.state.as_mut_ptr().cast::<u8>(),
+                    std::mem::size_of_val(self.state.as_slice()),
+                );
             }
+            return Ok(());
         }
         self.state = point(x, self.state.len(), "x")?;
         Ok(())
+    }
+}
+
+/// Checks that `out` is a writeable C-contiguous float64 array of `len` values.
+fn check_out(out: &Bound<'_, PyArray1<f64>>, len: usize) -> PyResult<()> {
+    if out.len() != len {
+        return Err(input_error(format!(
+            "out has {} values, expected {len}",
+            out.len()
+        )));
+    }
+    // SAFETY: reading the flags of a live array object (the GIL is held).
+    let writeable = unsafe { (*out.as_array_ptr()).flags & NPY_ARRAY_WRITEABLE != 0 };
+    if !out.is_c_contiguous() || !writeable {
+        return Err(input_error(
+            "out must be a writeable, contiguous float64 array",
+        ));
+    }
+    Ok(())
+}
+
+/// Writes `values` into `out`, checked by [`check_out`] for `values.len()`.
+fn store(out: &Bound<'_, PyArray1<f64>>, values: &[f64]) {
+    // SAFETY: as in `Controller::load_state`: checked length, layout and writeability, a
+    // byte copy under the GIL, no reference kept.
+    unsafe {
+        std::ptr::copy_nonoverlapping(
+            values.as_ptr().cast::<u8>(),
+            out.data().cast::<u8>(),
+            std::mem::size_of_val(values),
+        );
     }
 }
 
@@ -73,14 +108,9 @@ impl Controller {
         out: Option<&Bound<'py, PyArray1<f64>>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         self.load_state(x)?;
-        if let Some(out) = out
-            && out.len() != self.velocity.len()
-        {
-            return Err(input_error(format!(
-                "out has {} values, expected {}",
-                out.len(),
-                self.velocity.len()
-            )));
+        if let Some(out) = out {
+            // Checked before the tick, so that a bad buffer changes nothing.
+            check_out(out, self.velocity.len())?;
         }
         let tick = self
             .inner
@@ -89,11 +119,7 @@ impl Controller {
         self.last = Some(tick);
         match out {
             Some(out) => {
-                let mut writable = out.try_readwrite()?;
-                let slice = writable
-                    .as_slice_mut()
-                    .map_err(|_| input_error("out must be a contiguous float64 array"))?;
-                slice.copy_from_slice(&self.velocity);
+                store(out, &self.velocity);
                 Ok(out.clone())
             }
             None => Ok(PyArray1::from_slice(py, &self.velocity)),
