@@ -37,6 +37,7 @@ from ._cgmr import (
     load,
     read_csv,
     swept_error_area,
+    synthetic,
     velocity_error,
     write_csv,
 )
@@ -64,6 +65,7 @@ __all__ = [
     "load",
     "read_csv",
     "swept_error_area",
+    "synthetic",
     "velocity_error",
     "write_csv",
 ]

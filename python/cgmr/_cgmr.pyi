@@ -203,3 +203,17 @@ def swept_error_area(
     demo_times: _Array, demo_positions: _Array, times: _Array, positions: _Array
 ) -> float: ...
 def velocity_error(demo_velocities: _Array, predicted_velocities: _Array) -> float: ...
+def synthetic(
+    shape: str = "curved_approach",
+    *,
+    dim: int = 2,
+    demos: int = 3,
+    samples: int = 200,
+    dt: float = 0.01,
+    scale: float = 10.0,
+    target: Optional[_Array] = None,
+    spread: Optional[float] = None,
+    decay: Optional[float] = None,
+    noise: Optional[float] = None,
+    seed: Optional[int] = None,
+) -> List[Demonstration]: ...

@@ -15,13 +15,7 @@ import cgmr
 
 
 def made_up_model() -> cgmr.Model:
-    t = np.linspace(0.0, 2.0, 200)
-    s = t / t[-1]
-    envelope = (np.exp(-3 * s) - np.exp(-3)) / (1 - np.exp(-3))
-    demos = [
-        cgmr.Demonstration(t, np.c_[(10 + k) * envelope, (5 - k) * envelope * np.cos(2.5 * s)])
-        for k in range(3)
-    ]
+    demos = cgmr.synthetic("s_curve", demos=3, samples=200, dt=0.01, scale=10.0)
     model, _ = cgmr.learn(demos, components=range(1, 8))
     return model
 

@@ -20,13 +20,7 @@ import cgmr  # noqa: E402
 
 
 def made_up_demonstrations(path: Path) -> None:
-    t = np.linspace(0.0, 2.0, 200)
-    s = t / t[-1]
-    envelope = (np.exp(-3 * s) - np.exp(-3)) / (1 - np.exp(-3))
-    demos = [
-        cgmr.Demonstration(t, np.c_[(10 + k) * envelope, (5 - k) * envelope * np.cos(2.5 * s)])
-        for k in range(3)
-    ]
+    demos = cgmr.synthetic("s_curve", demos=3, samples=200, dt=0.01, scale=10.0)
     cgmr.write_csv(demos, path)
 
 

@@ -230,3 +230,67 @@ pub fn lasa_load(
 pub fn lasa_motions() -> Vec<&'static str> {
     lasa::MOTIONS.to_vec()
 }
+
+/// Made-up demonstrations (deterministic): ``demos`` approaches of ``samples`` samples
+/// each, ``dt`` apart, along ``shape`` (``"curved_approach"``, ``"s_curve"`` or
+/// ``"spiral"``) from about ``scale`` away to ``target`` (default the origin), in 2-D or
+/// 3-D. ``spread`` (how much they differ), ``decay`` (how fast they slow down), ``noise``
+/// and ``seed`` keep the library's defaults when ``None``.
+#[pyfunction]
+#[pyo3(signature = (
+    shape = "curved_approach", *, dim = 2, demos = 3, samples = 200, dt = 0.01, scale = 10.0,
+    target = None, spread = None, decay = None, noise = None, seed = None,
+))]
+#[expect(clippy::too_many_arguments, reason = "one keyword argument per option")]
+pub fn synthetic(
+    shape: &str,
+    dim: usize,
+    demos: usize,
+    samples: usize,
+    dt: f64,
+    scale: f64,
+    target: Option<&Bound<'_, PyAny>>,
+    spread: Option<f64>,
+    decay: Option<f64>,
+    noise: Option<f64>,
+    seed: Option<u64>,
+) -> PyResult<Vec<Demonstration>> {
+    use cgmr::data::synthetic::{Shape, SyntheticConfig};
+    let shape = match shape {
+        "curved_approach" => Shape::CurvedApproach,
+        "s_curve" => Shape::SCurve,
+        "spiral" => Shape::Spiral,
+        other => {
+            return Err(input_error(format!(
+                "shape is {other:?}, expected \"curved_approach\", \"s_curve\" or \"spiral\""
+            )));
+        }
+    };
+    let mut builder = SyntheticConfig::builder()
+        .shape(shape)
+        .dim(dim)
+        .demos(demos)
+        .samples(samples)
+        .dt(dt)
+        .scale(scale);
+    if let Some(target) = target {
+        builder = builder.target(vector(target, "target")?);
+    }
+    if let Some(spread) = spread {
+        builder = builder.spread(spread);
+    }
+    if let Some(decay) = decay {
+        builder = builder.decay(decay);
+    }
+    if let Some(noise) = noise {
+        builder = builder.noise(noise);
+    }
+    if let Some(seed) = seed {
+        builder = builder.seed(seed);
+    }
+    let made = builder.build().and_then(|c| c.generate()).map_err(raise)?;
+    Ok(made
+        .into_iter()
+        .map(|d| Demonstration::wrap(d, None))
+        .collect())
+}

@@ -39,6 +39,7 @@ fn _cgmr(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add_class::<gmm::Gmr>()?;
     module.add_function(wrap_pyfunction!(data::read_csv, module)?)?;
     module.add_function(wrap_pyfunction!(data::write_csv, module)?)?;
+    module.add_function(wrap_pyfunction!(data::synthetic, module)?)?;
     module.add_function(wrap_pyfunction!(data::lasa_find_dir, module)?)?;
     module.add_function(wrap_pyfunction!(data::lasa_load, module)?)?;
     module.add("LASA_MOTIONS", data::lasa_motions())?;

@@ -16,20 +16,15 @@ REPOSITORY = Path(__file__).resolve().parents[2]
 
 
 def curved_demos(n_demos: int = 3, n_samples: int = 120, scale: float = 1.0, target=(0.0, 0.0)):
-    """Demonstrations of a curved approach to ``target`` from about ``(10, 5) * scale``:
-    each a slightly scaled and turned copy of one path, ending exactly at the target."""
-    t = np.linspace(0.0, 2.0, n_samples)
-    s = t / t[-1]
-    envelope = (np.exp(-3 * s) - np.exp(-3)) / (1 - np.exp(-3))
-    base = np.c_[10 * envelope, 5 * envelope * np.cos(2.5 * s)]
-    demos = []
-    for i in range(n_demos):
-        c = i - (n_demos - 1) / 2
-        turn = 0.08 * c
-        rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
-        x = scale * (1 + 0.08 * c) * base @ rotation.T + np.asarray(target)
-        demos.append(cgmr.Demonstration(t, x))
-    return demos
+    """Made-up demonstrations of a curved approach to ``target`` from about
+    ``(10, 5) * scale`` over 2 s (the Rust crates' generator)."""
+    return cgmr.synthetic(
+        demos=n_demos,
+        samples=n_samples,
+        dt=2.0 / (n_samples - 1),
+        scale=10.0 * scale,
+        target=np.asarray(target, dtype=float),
+    )
 
 
 @pytest.fixture

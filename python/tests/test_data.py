@@ -79,3 +79,15 @@ def test_the_stub_file_names_every_public_item():
         if not name.startswith("__"):
             assert f"{name}" in stub, name
     assert (pathlib.Path(cgmr.__file__).parent / "py.typed").exists()
+
+
+def test_synthetic_demonstrations_end_at_their_target():
+    demos = cgmr.synthetic("spiral", dim=3, demos=4, samples=50, dt=0.02, target=[1.0, 2.0, 3.0])
+    assert len(demos) == 4 and all(d.x.shape == (50, 3) for d in demos)
+    for demo in demos:
+        np.testing.assert_array_equal(demo.end, [1.0, 2.0, 3.0])
+        assert demo.duration == pytest.approx(49 * 0.02, rel=1e-12)
+    with pytest.raises(cgmr.InputError, match="shape"):
+        cgmr.synthetic("circle")
+    with pytest.raises(cgmr.InputError):
+        cgmr.synthetic(dim=5)
