@@ -122,8 +122,13 @@ def learn(
         longest demonstration), ``rate`` and ``measure`` (``"l1"``, ``"linf"``, ``"l2"``)
         of the gains, ``gamma`` (of the activation law), ``stall`` (stall handling: a
         fraction of the median demonstrated speed), ``seed``, ``n_init``, ``tol``,
-        ``reg_covar`` and ``max_iter`` of EM, ``time_based_init``. Unset options keep
-        the library's defaults.
+        ``reg_covar`` and ``max_iter`` of EM, ``time_based_init``, ``early_stop`` (stop
+        the sweep once this many consecutive ``K`` did not improve on the best),
+        ``time_scale`` and ``rollout_dt`` (override the scales measured from the
+        demonstrations). Unset options keep the library's defaults, which are derived
+        from the demonstrations' own time scale and sampling (rate ``5 / T``, ``gamma =
+        50 / T``, rollout step half the sampling interval). ``report.selection_warning()``
+        says when the chosen ``K`` is the largest tried.
 
     Returns
     -------

@@ -3,9 +3,9 @@
 
 use std::sync::Arc;
 
-use cgmr::contraction::{GainConfig, Measure};
-use cgmr::gmm::{ComponentScore, Criterion, EmConfig};
-use cgmr::sim::{CgmrConfig, DEFAULT_RATE, LearnReport as RustReport};
+use cgmr::contraction::Measure;
+use cgmr::gmm::{ComponentScore, Criterion, EmConfig, Scaling};
+use cgmr::sim::{CgmrConfig, LearnReport as RustReport};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -17,16 +17,17 @@ use crate::model::Model;
 /// Learns a model; `cgmr.learn` (in `__init__.py`) turns `components` into `lo..=hi`.
 ///
 /// Every option left at `None` keeps the Rust builder's default, so defaults the library
-/// derives from the data stay derived. The EM options (`seed`, `n_init`, `tol`,
-/// `reg_covar`, `max_iter`) and the gain options (`rate`, `measure`) each replace the whole
-/// EM or gain configuration by the library's defaults with the given values changed, as
-/// the command line does.
+/// derives from the data stay derived (the rate, `gamma`, the rollout step, the time
+/// scale). `seed`, `rate` and `measure` change that setting alone. The other EM options
+/// (`n_init`, `tol`, `reg_covar`, `max_iter`) replace the EM configuration by the
+/// library's default one (scikit-learn's settings on block-scaled data) with the given
+/// values changed.
 #[pyfunction]
 #[pyo3(signature = (
     demos, lo, hi, target = None, *, criterion = None, subsample = None, alpha = None,
     ball_fraction = None, t_max_factor = None, rate = None, measure = None, gamma = None,
     stall = None, seed = None, n_init = None, tol = None, reg_covar = None, max_iter = None,
-    time_based_init = None,
+    time_based_init = None, early_stop = None, time_scale = None, rollout_dt = None,
 ))]
 #[expect(clippy::too_many_arguments, reason = "one keyword argument per option")]
 pub fn learn(
@@ -50,6 +51,9 @@ pub fn learn(
     reg_covar: Option<f64>,
     max_iter: Option<usize>,
     time_based_init: Option<bool>,
+    early_stop: Option<usize>,
+    time_scale: Option<f64>,
+    rollout_dt: Option<f64>,
 ) -> PyResult<(Model, LearnReport)> {
     let demos = demonstrations(demos)?;
     let mut builder = CgmrConfig::builder().components(lo..=hi);
@@ -67,8 +71,11 @@ pub fn learn(
             }
         });
     }
-    if rate.is_some() || measure.is_some() {
-        let measure = match measure.unwrap_or("l1") {
+    if let Some(rate) = rate {
+        builder = builder.rate(rate);
+    }
+    if let Some(measure) = measure {
+        builder = builder.measure(match measure {
             "l1" => Measure::L1,
             "linf" => Measure::LInf,
             "l2" => Measure::L2,
@@ -77,23 +84,15 @@ pub fn learn(
                     "measure is {other:?}, expected \"l1\", \"linf\" or \"l2\""
                 )));
             }
-        };
-        let gain = GainConfig::builder(rate.unwrap_or(DEFAULT_RATE))
-            .measure(measure)
-            .build()
-            .map_err(raise)?;
-        builder = builder.gain(gain);
+        });
     }
-    if seed.is_some()
-        || n_init.is_some()
-        || tol.is_some()
-        || reg_covar.is_some()
-        || max_iter.is_some()
-    {
-        let mut em = EmConfig::builder(1);
-        if let Some(seed) = seed {
-            em = em.seed(seed);
-        }
+    if let Some(seed) = seed {
+        builder = builder.seed(seed);
+    }
+    if n_init.is_some() || tol.is_some() || reg_covar.is_some() || max_iter.is_some() {
+        // The library's default EM scales positions and velocities as two blocks.
+        let m = demos.first().map_or(1, |d| d.dim());
+        let mut em = EmConfig::builder(1).scaling(Scaling::Groups(vec![m, m]));
         if let Some(n_init) = n_init {
             em = em.n_init(n_init);
         }
@@ -107,6 +106,15 @@ pub fn learn(
             em = em.max_iter(max_iter);
         }
         builder = builder.em(em.build().map_err(raise)?);
+    }
+    if early_stop.is_some() {
+        builder = builder.early_stop(early_stop);
+    }
+    if let Some(time_scale) = time_scale {
+        builder = builder.time_scale(time_scale);
+    }
+    if let Some(dt) = rollout_dt {
+        builder = builder.rollout_dt(dt);
     }
     if let Some(step) = subsample {
         builder = builder.subsample(step);
@@ -147,6 +155,36 @@ impl LearnReport {
     #[getter]
     fn n_components(&self) -> usize {
         self.inner.n_components
+    }
+
+    /// The largest ``K`` fitted (below the range's end if the sweep stopped early).
+    #[getter]
+    fn largest_tried(&self) -> usize {
+        self.inner.largest_tried
+    }
+
+    /// Whether the chosen ``K`` is the largest tried: the criterion was still improving,
+    /// and a wider range may fit better.
+    #[getter]
+    fn best_is_largest_tried(&self) -> bool {
+        self.inner.best_is_largest_tried
+    }
+
+    /// Whether the sweep stopped early (``early_stop``).
+    #[getter]
+    fn stopped_early(&self) -> bool {
+        self.inner.stopped_early
+    }
+
+    /// The warning to show when the chosen ``K`` is the largest tried, else ``None``.
+    fn selection_warning(&self) -> Option<String> {
+        self.inner.selection_warning()
+    }
+
+    /// The contraction rate asked for (derived from the data unless set), 1 / time unit.
+    #[getter]
+    fn rate(&self) -> f64 {
+        self.inner.rate
     }
 
     /// Training samples (after subsampling).

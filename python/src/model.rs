@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use cgmr::core::{Integrator, Outcome, RolloutConfig, Tolerance, VectorField};
+use cgmr::core::{Integrator, Outcome, Tolerance, VectorField};
 use cgmr::region::{Region, TargetBall};
 use cgmr::sim::{CgmrModel, CgmrRollout, OmegaMode};
 use numpy::{PyArray1, PyArray2};
@@ -94,6 +94,20 @@ impl Model {
         self.inner.max_stable_dt()
     }
 
+    /// The default rollout step: half the median sampling interval of the demonstrations
+    /// the model was learned from.
+    #[getter]
+    fn rollout_dt(&self) -> f64 {
+        self.inner.scales().rollout_dt
+    }
+
+    /// The demonstrations' characteristic duration ``T`` (the median duration), from
+    /// which the default rate and ``gamma`` were derived.
+    #[getter]
+    fn time_scale(&self) -> f64 {
+        self.inner.scales().time
+    }
+
     /// ``t_max``: from this time on the controller is on for good.
     #[getter]
     fn t_max(&self) -> f64 {
@@ -109,7 +123,8 @@ impl Model {
     /// Rolls the controlled system out from ``start``: a controller ticking at ``dt`` (split
     /// into sub-steps of at most ``max_stable_dt``) drives a velocity-controlled point.
     ///
-    /// ``dt`` defaults to the library's step, the time cap to the one the convergence
+    /// ``dt`` defaults to the model's step (half the demonstrations' sampling interval,
+    /// ``rollout_dt``), the time cap to the one the convergence
     /// certificate gives, ``tolerance`` (arrival distance as a fraction of the start's
     /// distance to the target) to 0.01. ``keep_every`` keeps every n-th sample (and the
     /// last). Raises ``InputError`` for a bad start or setting, or when the rollout would
@@ -127,7 +142,11 @@ impl Model {
         keep_every: Option<u64>,
     ) -> PyResult<Rollout> {
         let start = point(start, self.inner.dim(), "start")?;
-        let mut builder = RolloutConfig::builder().integrator(self::integrator(integrator)?);
+        let mut builder = self
+            .inner
+            .rollout_config()
+            .to_builder()
+            .integrator(self::integrator(integrator)?);
         if let Some(dt) = dt {
             builder = builder.dt(dt);
         }

@@ -226,3 +226,24 @@ def test_the_package_docstring_example_runs():
 
     failures, tried = doctest.testmod(cgmr, verbose=False)
     assert tried > 0 and failures == 0
+
+
+def test_defaults_come_from_the_demonstrations_and_selection_is_reported():
+    # 2 s demonstrations sampled at 2 s / 119: the default step is half the interval and
+    # the rate 5 / T with T = 2 s (the library's rules).
+    demos = curved_demos()
+    model, report = cgmr.learn(demos, components=range(1, 3))
+    assert model.rollout_dt == pytest.approx(1.0 / 119, rel=1e-12)
+    assert model.time_scale == pytest.approx(2.0, rel=1e-12)
+    assert report.rate == pytest.approx(2.5, rel=1e-12)
+    rollout = model.rollout(demos[0].x[0])
+    assert rollout.times[1] == pytest.approx(model.rollout_dt, rel=1e-12)
+    # A range of two K on a curved motion: BIC takes the larger, and says so.
+    assert report.largest_tried == 2
+    assert report.best_is_largest_tried == (report.n_components == 2)
+    assert (report.selection_warning() is not None) == report.best_is_largest_tried
+    assert not report.stopped_early
+    # Stopping early with patience 1 on a wide range fits fewer K than the range holds.
+    _, early = cgmr.learn(demos, components=range(1, 16), early_stop=1, subsample=4)
+    assert early.stopped_early == (early.largest_tried < 15)
+    assert len(early.scores) == early.largest_tried
