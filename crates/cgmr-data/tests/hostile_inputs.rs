@@ -269,14 +269,38 @@ fn a_fifo_is_read_without_a_large_buffer() {
     assert!(peak < 256 << 10, "{peak}");
 }
 
+/// A MAT-file made here (no LASA data): the 116-byte text header, then an empty subsystem
+/// offset, version 0x0100, `IM`, and `body_hex`.
+fn made_up_mat(body_hex: &str) -> Vec<u8> {
+    let mut bytes = format!(
+        "{:<116}",
+        "MATLAB 5.0 MAT-file, cgmr-data regression corpus"
+    )
+    .into_bytes();
+    bytes.extend_from_slice(&[0; 8]);
+    bytes.extend_from_slice(&[0x00, 0x01, b'I', b'M']);
+    bytes.extend(
+        (0..body_hex.len())
+            .step_by(2)
+            .map(|i| u8::from_str_radix(&body_hex[i..i + 2], 16).unwrap()),
+    );
+    bytes
+}
+
+/// One compressed element (`miCOMPRESSED`, 36 bytes of zlib) holding `x = 1.5`.
+const COMPRESSED_X: &str =
+    "0f00000024000000789ce36360607000623620e680d220c00ae533a2e10aa83c27541e027ed803002b1f0234";
+/// The same element declared 5 bytes longer, the 5 bytes after the zlib stream.
+const COMPRESSED_X_TRAILING: &str = "0f00000029000000789ce36360607000623620e680d220c00ae533a2e10aa83c27541e027ed803002b1f02340102030405";
+
 #[test]
 fn bytes_after_the_zlib_stream_are_an_error() {
     let _serial = serial();
     assert_eq!(
-        mat5::read(corpus("complete_zlib.mat")).unwrap().get("x"),
+        mat5::parse(&made_up_mat(COMPRESSED_X)).unwrap().get("x"),
         Some(&double(&[1, 1], vec![1.5]))
     );
-    match mat5::read(corpus("trailing_zlib.mat")) {
+    match mat5::parse(&made_up_mat(COMPRESSED_X_TRAILING)) {
         Err(DataError::Mat {
             offset: 128,
             inflated_offset: None,
