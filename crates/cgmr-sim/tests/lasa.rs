@@ -5,25 +5,11 @@
 //! Without the data the test says so on stderr and returns, except under CI (env `CI`),
 //! where missing data is a failure.
 
-use std::path::PathBuf;
-
 use cgmr_core::{Outcome, RolloutConfig, VectorField, rollout};
 use cgmr_data::Demonstration;
 use cgmr_data::lasa::{SINGLE_PATTERN, load_motion};
 use cgmr_sim::{CgmrConfig, CgmrModel, GmrField};
-
-fn lasa_dir(test: &str) -> Option<PathBuf> {
-    match cgmr_data::lasa::find_dir(None) {
-        Ok(found) => Some(found.path),
-        Err(error) if std::env::var_os("CI").is_some() => {
-            panic!("{error}; CI is set, so {test} fails")
-        }
-        Err(error) => {
-            eprintln!("{error}; skipping {test}");
-            None
-        }
-    }
-}
+use cgmr_testkit::lasa_dir;
 
 fn learn(demos: &[Demonstration], stall: Option<f64>) -> CgmrModel {
     let config = CgmrConfig::builder()
@@ -37,15 +23,7 @@ fn learn(demos: &[Demonstration], stall: Option<f64>) -> CgmrModel {
 
 /// The bounding box of all demonstration positions, scaled by `factor` about its centre.
 fn grid(demos: &[Demonstration], factor: f64, n: usize) -> Vec<[f64; 2]> {
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for d in demos {
-        for p in d.positions().chunks_exact(2) {
-            for i in 0..2 {
-                lo[i] = lo[i].min(p[i]);
-                hi[i] = hi[i].max(p[i]);
-            }
-        }
-    }
+    let (lo, hi) = cgmr_data::bounding_box(demos).unwrap();
     let centre = [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0];
     let half = [
         (hi[0] - lo[0]) / 2.0 * factor,
