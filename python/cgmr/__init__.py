@@ -125,7 +125,9 @@ def learn(
         ``reg_covar`` and ``max_iter`` of EM, ``time_based_init``, ``early_stop`` (stop
         the sweep once this many consecutive ``K`` did not improve on the best),
         ``time_scale`` and ``rollout_dt`` (override the scales measured from the
-        demonstrations). Unset options keep the library's defaults, which are derived
+        demonstrations), ``plus`` (C-GMR+: no target ball, ``alpha = 0.01`` and stall
+        handling at 5%, so the learned motion is kept to the target with the same
+        guarantee; explicit options win). Unset options keep the library's defaults, which are derived
         from the demonstrations' own time scale and sampling (rate ``5 / T``, ``gamma =
         50 / T``, rollout step half the sampling interval). ``report.selection_warning()``
         says when the chosen ``K`` is the largest tried.

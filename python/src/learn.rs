@@ -28,6 +28,7 @@ use crate::model::Model;
     ball_fraction = None, t_max_factor = None, rate = None, measure = None, gamma = None,
     stall = None, seed = None, n_init = None, tol = None, reg_covar = None, max_iter = None,
     time_based_init = None, early_stop = None, time_scale = None, rollout_dt = None,
+    plus = false,
 ))]
 #[expect(clippy::too_many_arguments, reason = "one keyword argument per option")]
 pub fn learn(
@@ -54,9 +55,14 @@ pub fn learn(
     early_stop: Option<usize>,
     time_scale: Option<f64>,
     rollout_dt: Option<f64>,
+    plus: bool,
 ) -> PyResult<(Model, LearnReport)> {
     let demos = demonstrations(demos)?;
     let mut builder = CgmrConfig::builder().components(lo..=hi);
+    // C-GMR+ first, so that explicit settings (ball_fraction, alpha, stall) win.
+    if plus {
+        builder = builder.plus();
+    }
     if let Some(target) = target {
         builder = builder.target(Some(vector(target, "target")?));
     }

@@ -247,3 +247,26 @@ def test_defaults_come_from_the_demonstrations_and_selection_is_reported():
     _, early = cgmr.learn(demos, components=range(1, 16), early_stop=1, subsample=4)
     assert early.stopped_early == (early.largest_tried < 15)
     assert len(early.scores) == early.largest_tried
+
+
+def test_plus_keeps_the_learned_field_to_the_target_and_converges(demos):
+    paper, _ = cgmr.learn(demos, components=range(1, 5))
+    plus, _ = cgmr.learn(demos, components=range(1, 5), plus=True)
+    start = demos[0].start
+    # Demonstration samples near the target: in B_r for the paper's activation, in the
+    # demonstrated area (the learned field) for C-GMR+, which has no target ball.
+    near = demos[0].x[-10:-1]
+    assert (paper.regions(near, start=start) == 1).any()
+    assert (plus.regions(near, start=start) != 1).all()
+    inside = plus.regions(near, start=start) == 0
+    np.testing.assert_array_equal(
+        plus.velocity(near[inside], start=start), plus.gmr.predict(near[inside])
+    )
+    # An explicit setting wins over the preset.
+    wide, _ = cgmr.learn(demos, components=range(1, 5), plus=True, ball_fraction=0.15)
+    assert (wide.regions(near, start=start) == 1).any()
+    for start in (demos[1].start, np.array([60.0, -40.0])):
+        rollout = plus.rollout(start)
+        assert rollout.converged
+        assert np.linalg.norm(rollout.positions[-1] - plus.target) <= rollout.tolerance
+        assert ((0.0 <= rollout.omega) & (rollout.omega <= 1.0)).all()

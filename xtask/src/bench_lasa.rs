@@ -19,10 +19,11 @@ pub const QUICK_MOTIONS: [&str; 6] = ["Angle", "CShape", "GShape", "NShape", "Ss
 pub const FIG9_TARGET: [f64; 2] = [-25.0, 25.0];
 
 /// The files a run writes into `--out`.
-pub const OUTPUTS: [&str; 8] = [
+pub const OUTPUTS: [&str; 9] = [
     "table.md",
     "results.json",
     "fig4.svg",
+    "fig4_plus.svg",
     "fig5_area.svg",
     "fig5_ve.svg",
     "fig8_time.svg",
@@ -56,8 +57,17 @@ pub struct BenchLasaArgs {
     #[arg(long)]
     pub all: bool,
     /// Comma-separated method rows (default: every available one).
-    #[arg(long, value_delimiter = ',', value_name = "NAMES")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "NAMES",
+        conflicts_with = "ablation"
+    )]
     pub methods: Vec<String>,
+    /// The C-GMR+ ablation instead of the comparison: GMR, C-GMR, the former C-GMR+, each
+    /// idea alone and the chosen combination.
+    #[arg(long)]
+    pub ablation: bool,
     /// A run of about a minute: 6 motions, 2 runs, a 5x5 grid (explicit options win).
     #[arg(long)]
     pub quick: bool,
@@ -131,7 +141,11 @@ pub fn config_from(args: &BenchLasaArgs) -> Result<BenchConfig, BenchError> {
             }
         }
     }
-    let methods = if args.methods.is_empty() {
+    let methods = if args.ablation {
+        std::iter::once(Method::Gmr)
+            .chain(Method::ABLATION)
+            .collect()
+    } else if args.methods.is_empty() {
         Method::AVAILABLE.to_vec()
     } else {
         args.methods
@@ -272,10 +286,15 @@ fn stage_outputs(
             message: e.to_string().replace('\n', " "),
         }
     };
-    if !output.figures.is_empty() {
+    // Fig. 4 for the paper's row and, beside it, for C-GMR+.
+    for (method, file) in [
+        (Method::Cgmr, "fig4.svg"),
+        (Method::CgmrPlus, "fig4_plus.svg"),
+    ] {
         let panels: Vec<Fig4Panel<'_>> = output
             .figures
             .iter()
+            .filter(|f| f.method == method)
             .map(|f| Fig4Panel {
                 name: &f.name,
                 demos: &f.demos,
@@ -283,8 +302,10 @@ fn stage_outputs(
                 reproductions: &f.reproductions,
             })
             .collect();
-        figures::fig4(&dir.join("fig4.svg"), &panels).map_err(figure("fig4.svg"))?;
-        written.push("fig4.svg");
+        if !panels.is_empty() {
+            figures::fig4(&dir.join(file), method.name(), &panels).map_err(figure(file))?;
+            written.push(file);
+        }
     }
     let report = &output.report;
     let bars: [BarFigure; 3] = [
@@ -302,7 +323,13 @@ fn stage_outputs(
             .map_err(figure(file))?;
         written.push(file);
     }
-    if let Some(sshape) = output.figures.iter().find(|f| f.name == "Sshape") {
+    // Fig. 9 shows the paper's row when it ran.
+    let sshape = output
+        .figures
+        .iter()
+        .filter(|f| f.name == "Sshape")
+        .min_by_key(|f| f.method != Method::Cgmr);
+    if let Some(sshape) = sshape {
         figures::fig9(
             &dir.join("fig9a.svg"),
             &dir.join("fig9b.svg"),
@@ -378,6 +405,10 @@ mod tests {
         .unwrap();
         assert_eq!(custom.motions().len(), 6);
         assert_eq!(custom.job_count(), 18);
+        let ablation = config_from(&parse(&["--ablation"])).unwrap();
+        assert_eq!(ablation.methods()[0], Method::Gmr);
+        assert_eq!(&ablation.methods()[1..], Method::ABLATION);
+        assert!(Cli::try_parse_from(["bench-lasa", "--ablation", "--methods", "GMR"]).is_err());
         assert_eq!(custom.methods(), [Method::Cgmr, Method::Gmr]);
     }
 
@@ -395,7 +426,7 @@ mod tests {
             .to_string();
         assert!(
             err.starts_with(
-                "unknown method `SEDS-III` (available: GMR, C-GMR, C-GMR+, SEDS, SEDS-MSE, SEDS-II CLF0, SEDS-II CLF3)"
+                "unknown method `SEDS-III` (available: GMR, C-GMR, C-GMR+, SEDS, SEDS-MSE, SEDS-II CLF0, SEDS-II CLF3, C-GMR+ base, base + no B_r, base + margin, base + mu_2, base + rate 1/T)"
             ),
             "{err}"
         );

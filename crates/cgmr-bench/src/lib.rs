@@ -28,6 +28,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod ablation;
 mod error;
 mod harness;
 mod methods;
@@ -35,7 +36,7 @@ mod report;
 
 pub use error::{BenchError, RowError};
 pub use harness::{BenchConfig, BenchConfigBuilder, BenchOutput, MotionFigure};
-pub use methods::{FitSettings, Method, SharedFit, TrainedMethod};
+pub use methods::{FitSettings, Idea, Method, SharedFit, TrainedMethod};
 pub use report::{
     BenchReport, ConvergenceRecord, FailureRecord, Records, ReproductionRecord, RowSummary,
     RunRecord, SettingsRecord, TimingRecord,

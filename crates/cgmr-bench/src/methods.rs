@@ -12,8 +12,10 @@ use cgmr_baselines::{ClfConfig, ClfDmField, Objective, SedsConfig, SedsModel};
 use cgmr_contraction::{GainConfig, GainRule, Measure};
 use cgmr_core::{DynamicalSystem, FieldSystem};
 use cgmr_data::Demonstration;
-use cgmr_sim::{CgmrConfig, CgmrModel, GmrField, LearnReport, SimError};
+use cgmr_sim::{Activation, CgmrConfig, CgmrModel, GmrField, LearnReport, SimError};
 
+pub use crate::ablation::Idea;
+use crate::ablation::area_with_alpha;
 use crate::{BenchError, RowError};
 
 /// A row of the benchmark tables.
@@ -26,9 +28,13 @@ pub enum Method {
     /// The paper's C-GMR: Algorithm 1 with `p = 2` on row sums (`mu_inf`, the measure it
     /// really bounds, erratum E1; boundary cases fixed, E2), no stall handling.
     Cgmr,
-    /// The project's C-GMR+: minimal `mu_1` gains and stall handling (errata E7) at 5% of
-    /// the median demonstrated speed.
+    /// The project's C-GMR+ (`CgmrConfigBuilder::plus`): minimal `mu_1` gains, no target
+    /// ball, stall handling (errata E7) at 5% of the median demonstrated speed, `alpha =
+    /// 0.01`.
     CgmrPlus,
+    /// A C-GMR+ ablation row ([`Idea`]); not among [`Method::AVAILABLE`], asked for by
+    /// name or with [`Method::ABLATION`].
+    CgmrPlusAblation(Idea),
     /// SEDS (Khansari-Zadeh & Billard 2011), likelihood objective, from the shared EM fit.
     Seds,
     /// SEDS with its other objective, the mean squared error of the velocity prediction.
@@ -52,12 +58,25 @@ impl Method {
         Method::SedsIiClf3,
     ];
 
+    /// The rows of the C-GMR+ ablation, in table order: the paper's row, every idea alone,
+    /// and the chosen combination.
+    pub const ABLATION: [Method; 7] = [
+        Method::Cgmr,
+        Method::CgmrPlusAblation(Idea::Base),
+        Method::CgmrPlusAblation(Idea::NoBall),
+        Method::CgmrPlusAblation(Idea::Margin),
+        Method::CgmrPlusAblation(Idea::Mu2),
+        Method::CgmrPlusAblation(Idea::SlowRate),
+        Method::CgmrPlus,
+    ];
+
     /// The row's name in tables, JSON and on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Method::Gmr => "GMR",
             Method::Cgmr => "C-GMR",
             Method::CgmrPlus => "C-GMR+",
+            Method::CgmrPlusAblation(idea) => idea.name(),
             Method::Seds => "SEDS",
             Method::SedsMse => "SEDS-MSE",
             Method::SedsIiClf0 => "SEDS-II CLF0",
@@ -67,7 +86,10 @@ impl Method {
 
     /// Whether the row carries a convergence guarantee (every reproduction must converge).
     pub fn guarantees_convergence(self) -> bool {
-        matches!(self, Method::Cgmr | Method::CgmrPlus)
+        matches!(
+            self,
+            Method::Cgmr | Method::CgmrPlus | Method::CgmrPlusAblation(_)
+        )
     }
 
     /// Parses a row name (case-insensitive; `C-GMR+` also as `cgmr+` or `cgmr-plus`).
@@ -75,12 +97,7 @@ impl Method {
     /// # Errors
     /// [`BenchError::UnknownMethod`] listing the accepted names.
     pub fn from_name(name: &str) -> Result<Self, BenchError> {
-        let key: String = name
-            .trim()
-            .to_ascii_lowercase()
-            .chars()
-            .filter(|c| !matches!(c, '-' | '_' | ' '))
-            .collect();
+        let key = name_key(name);
         match key.as_str() {
             "gmr" => Ok(Method::Gmr),
             "cgmr" => Ok(Method::Cgmr),
@@ -89,17 +106,40 @@ impl Method {
             "sedsmse" => Ok(Method::SedsMse),
             "sedsiiclf0" | "clf0" => Ok(Method::SedsIiClf0),
             "sedsiiclf3" | "clf3" => Ok(Method::SedsIiClf3),
-            _ => Err(BenchError::UnknownMethod {
-                name: name.to_owned(),
-                available: Method::AVAILABLE
-                    .iter()
-                    .map(|m| m.name())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            }),
+            _ => {
+                let ablation = Idea::ALL
+                    .into_iter()
+                    .find(|idea| name_key(idea.name()) == key);
+                ablation
+                    .map(Method::CgmrPlusAblation)
+                    .ok_or_else(|| unknown(name))
+            }
         }
     }
+}
 
+/// A row name without case, spaces, `-` and `_`.
+fn name_key(name: &str) -> String {
+    name.trim()
+        .to_ascii_lowercase()
+        .chars()
+        .filter(|c| !matches!(c, '-' | '_' | ' '))
+        .collect()
+}
+
+fn unknown(name: &str) -> BenchError {
+    BenchError::UnknownMethod {
+        name: name.to_owned(),
+        available: Method::AVAILABLE
+            .iter()
+            .chain(&Method::ABLATION[1..6])
+            .map(|m| m.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
+}
+
+impl Method {
     /// Builds the row from the shared fit of its (motion, seed); `seed` drives the restarts
     /// of the CLF learning.
     ///
@@ -134,19 +174,26 @@ impl Method {
                     .rule(GainRule::PAPER_DEFAULT)
                     .build()
                     .map_err(SimError::from)?;
-                let mut activation = fit.model.activation().clone();
-                activation.stall_speed = None;
+                // The paper's activation: its `alpha` and `B_r`, no stall handling.
+                let paper = CgmrConfig::default();
+                let area = area_with_alpha(fit, paper.alpha())?;
+                let activation = Activation {
+                    ball_fraction: paper.ball_fraction(),
+                    stall_speed: None,
+                    ..fit.model.activation().clone()
+                };
                 let model = CgmrModel::new(
                     fit.model.gmr().clone(),
                     &gain,
-                    fit.model.area().clone(),
+                    area,
                     fit.model.target().to_vec(),
                     activation,
                     fit.model.scales().clone(),
                 )?;
                 Ok(TrainedMethod {
                     method: self,
-                    training_time: gains_free + start.elapsed(),
+                    // The shared area is replaced by the one built here.
+                    training_time: gains_free.saturating_sub(timings.area) + start.elapsed(),
                     system: Box::new(model.clone()),
                     cgmr: Some(model),
                 })
@@ -157,6 +204,16 @@ impl Method {
                 system: Box::new(fit.model.clone()),
                 cgmr: Some(fit.model.clone()),
             }),
+            Method::CgmrPlusAblation(idea) => {
+                let (model, own) = idea.model(fit)?;
+                Ok(TrainedMethod {
+                    method: self,
+                    // The shared area and gains are replaced by the ones built here.
+                    training_time: gains_free.saturating_sub(timings.area) + own,
+                    system: Box::new(model.clone()),
+                    cgmr: Some(model),
+                })
+            }
             Method::Seds | Method::SedsMse => {
                 let objective = if self == Method::Seds {
                     Objective::Likelihood
@@ -217,7 +274,8 @@ pub struct FitSettings {
 }
 
 /// One EM fit per (motion, seed), shared by the GMR, C-GMR and C-GMR+ rows: the C-GMR+
-/// model as learned (minimal `mu_1` gains, stall handling) and its learning report.
+/// model as learned (`CgmrConfigBuilder::plus` with the bench's stall threshold) and its
+/// learning report.
 #[derive(Debug, Clone)]
 pub struct SharedFit {
     /// The learned C-GMR+ model (mixture, area, target, activation).
@@ -245,6 +303,7 @@ impl SharedFit {
             .components(settings.components.clone())
             .seed(seed)
             .subsample(settings.subsample)
+            .plus()
             .stall_detection(Some(settings.stall_fraction))
             .build()?;
         let (model, report) = config.learn(demos)?;
@@ -285,9 +344,13 @@ mod tests {
 
     #[test]
     fn names_round_trip_and_unknown_names_list_the_rows() {
-        for method in Method::AVAILABLE {
+        for method in Method::AVAILABLE.into_iter().chain(Method::ABLATION) {
             assert_eq!(Method::from_name(method.name()).unwrap(), method);
         }
+        assert_eq!(
+            Method::from_name("base+no b_r").unwrap(),
+            Method::CgmrPlusAblation(Idea::NoBall)
+        );
         assert_eq!(Method::from_name("cgmr-plus").unwrap(), Method::CgmrPlus);
         assert_eq!(Method::from_name(" c-gmr ").unwrap(), Method::Cgmr);
         assert_eq!(
@@ -296,7 +359,7 @@ mod tests {
         );
         let err = Method::from_name("SEDS-III").unwrap_err().to_string();
         assert!(
-            err.contains("`SEDS-III`") && err.contains("C-GMR+"),
+            err.contains("`SEDS-III`") && err.contains("C-GMR+") && err.contains("base + mu_2"),
             "{err}"
         );
     }
@@ -351,6 +414,27 @@ mod tests {
         let paper = rows[1].cgmr.as_ref().unwrap();
         assert_eq!(paper.gains().config().measure(), &Measure::LInf);
         assert_eq!(paper.activation().stall_speed, None);
+        assert_eq!(paper.activation().ball_fraction, 0.15);
+        let plus = rows[2].cgmr.as_ref().unwrap();
+        assert_eq!(plus.activation().ball_fraction, 0.0);
+        // The ablation rows change one setting each of the former C-GMR+.
+        for idea in Idea::ALL {
+            let row = Method::CgmrPlusAblation(idea).train(&fit, 7).unwrap();
+            let model = row.cgmr.as_ref().unwrap();
+            let activation = model.activation();
+            assert_eq!(activation.stall_speed, plus.activation().stall_speed);
+            assert_eq!(
+                activation.ball_fraction,
+                if idea == Idea::NoBall { 0.0 } else { 0.15 }
+            );
+            let measure = model.gains().config().measure();
+            assert_eq!(measure == &Measure::L2, idea == Idea::Mu2);
+            let rate = model.gains().config().rate();
+            let slow = (rate - plus.gains().config().rate() / 5.0).abs() < 1e-12 * rate;
+            assert_eq!(slow, idea == Idea::SlowRate);
+            let r = row.system.reproduce(demos[0].start(), &config).unwrap();
+            assert!(r.trajectory.converged(), "{idea:?}");
+        }
         assert!(
             rows[2]
                 .cgmr

@@ -73,6 +73,11 @@ pub struct LearnArgs {
     /// median demonstrated speed (stall handling; off by default, as in the paper).
     #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
     pub stall: Option<f64>,
+    /// C-GMR+: no target ball, a margin around the demonstrated area (alpha 0.01) and
+    /// stall handling at 5% of the median speed (`--stall` sets another threshold): the
+    /// learned motion is kept to the target, with the same guarantee.
+    #[arg(long)]
+    pub plus: bool,
 }
 
 /// `cgmr inspect`.

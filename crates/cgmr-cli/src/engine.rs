@@ -60,11 +60,16 @@ pub struct LearnSettings {
     pub subsample: Option<usize>,
     /// Stall fraction.
     pub stall: Option<f64>,
+    /// The C-GMR+ activation (`CgmrConfigBuilder::plus`).
+    pub plus: bool,
 }
 
 /// The library's learning configuration for `settings`.
 pub fn learn_config(settings: &LearnSettings) -> Result<CgmrConfig, cgmr::Error> {
     let mut builder = CgmrConfig::builder();
+    if settings.plus {
+        builder = builder.plus();
+    }
     if let Some(range) = &settings.components {
         builder = builder.components(range.clone());
     }
@@ -92,7 +97,10 @@ pub fn learn_config(settings: &LearnSettings) -> Result<CgmrConfig, cgmr::Error>
     if let Some(step) = settings.subsample {
         builder = builder.subsample(step);
     }
-    builder = builder.stall_detection(settings.stall);
+    // C-GMR+ keeps its own threshold unless `--stall` gives one.
+    if settings.stall.is_some() || !settings.plus {
+        builder = builder.stall_detection(settings.stall);
+    }
     Ok(builder.build()?)
 }
 
@@ -307,5 +315,29 @@ mod tests {
         assert_eq!(default_grid(7), 2);
         assert_eq!(default_grid(8), 0);
         assert_eq!(starts(10, 100), None);
+    }
+
+    #[test]
+    fn plus_sets_the_c_gmr_plus_activation_and_stall_overrides_its_threshold() {
+        let plus = LearnSettings {
+            plus: true,
+            ..LearnSettings::default()
+        };
+        let config = learn_config(&plus).unwrap();
+        assert_eq!(config.ball_fraction(), 0.0);
+        assert_eq!(config.alpha(), cgmr::sim::PLUS_ALPHA);
+        assert_eq!(
+            config.stall_fraction(),
+            Some(cgmr::sim::PLUS_STALL_FRACTION)
+        );
+        let custom = learn_config(&LearnSettings {
+            stall: Some(0.2),
+            ..plus
+        })
+        .unwrap();
+        assert_eq!(custom.stall_fraction(), Some(0.2));
+        let paper = learn_config(&LearnSettings::default()).unwrap();
+        assert_eq!(paper.ball_fraction(), 0.15);
+        assert_eq!(paper.stall_fraction(), None);
     }
 }

@@ -61,7 +61,9 @@ mod system;
 
 pub use error::SimError;
 pub use field::GmrField;
-pub use learn::{CgmrConfig, CgmrConfigBuilder, LearnReport, StageTimings};
+pub use learn::{
+    CgmrConfig, CgmrConfigBuilder, LearnReport, PLUS_ALPHA, PLUS_STALL_FRACTION, StageTimings,
+};
 pub use model::limits;
 pub use model::{
     Activation, CgmrModel, CgmrRollout, CgmrScratch, ControlledField, Controller, MODEL_KIND,

@@ -29,6 +29,9 @@ struct Setup {
     t_max: f64,
     /// Rotation-dominated slopes: `A^k = spin J + noise`, `J` rotating coordinate pairs.
     spin: Option<f64>,
+    /// The C-GMR+ activation (no `B_r`, `alpha = 0.01`, stall handling at this fraction of
+    /// the data's scale per second) instead of the paper's.
+    plus: Option<f64>,
 }
 
 fn setup() -> impl Strategy<Value = Setup> {
@@ -50,6 +53,13 @@ fn setup() -> impl Strategy<Value = Setup> {
                 (
                     0.2f64..2.0,
                     prop_oneof![3 => Just(None), 1 => (10.0f64..200.0).prop_map(Some)],
+                    prop_oneof![
+                        Just(None),
+                        Just(Some(1e-3)),
+                        Just(Some(0.05)),
+                        Just(Some(1.0)),
+                        Just(Some(1e3))
+                    ],
                 ),
             )
         })
@@ -66,7 +76,7 @@ fn setup() -> impl Strategy<Value = Setup> {
                 rate,
                 measure,
                 paper_rule,
-                (t_max, spin),
+                (t_max, spin, plus),
             )| {
                 Setup {
                     m,
@@ -82,6 +92,7 @@ fn setup() -> impl Strategy<Value = Setup> {
                     paper_rule,
                     t_max,
                     spin,
+                    plus,
                 }
             },
         )
@@ -171,8 +182,24 @@ fn build(s: &Setup) -> CgmrModel {
         GainRule::Minimal
     };
     let target: Vec<f64> = s.target.iter().map(|v| v * s.scale).collect();
-    assemble(gmr, measure, rule, s.rate, target, s.t_max)
+    let activation = match s.plus {
+        None => Paper,
+        Some(fraction) => Plus {
+            stall_speed: fraction * s.scale,
+        },
+    };
+    assemble(gmr, measure, rule, s.rate, target, s.t_max, activation)
 }
+
+/// Which activation a hand-built model gets.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    /// The paper's: `alpha = 0.1`, `B_r` at 15%, no stall handling.
+    Paper,
+    /// C-GMR+ (`CgmrConfigBuilder::plus`): `alpha = 0.01`, no `B_r`, stall handling.
+    Plus { stall_speed: f64 },
+}
+use Kind::{Paper, Plus};
 
 /// A model from a regression, with the component position means as training points.
 fn assemble(
@@ -182,11 +209,16 @@ fn assemble(
     rate: f64,
     target: Vec<f64>,
     t_max: f64,
+    kind: Kind,
 ) -> CgmrModel {
     let training: Vec<f64> = (0..gmr.n_components())
         .flat_map(|c| gmr.input_mean(c).to_vec())
         .collect();
-    let area = DemonstrationArea::from_training(&gmr, &training, 0.1).unwrap();
+    let (alpha, ball_fraction, stall_speed) = match kind {
+        Paper => (0.1, 0.15, None),
+        Plus { stall_speed } => (cgmr_sim::PLUS_ALPHA, 0.0, Some(stall_speed)),
+    };
+    let area = DemonstrationArea::from_training(&gmr, &training, alpha).unwrap();
     let gain = GainConfig::builder(rate)
         .measure(measure)
         .rule(rule)
@@ -195,8 +227,8 @@ fn assemble(
     let activation = Activation {
         gamma: 10.0,
         t_max,
-        ball_fraction: 0.15,
-        stall_speed: None,
+        ball_fraction,
+        stall_speed,
     };
     // A hand-built model has no demonstrations: scales stated here, the box of the
     // component means (the rollouts below pass their step explicitly).
@@ -289,6 +321,64 @@ proptest! {
         prop_assert!(rollout.omegas.iter().all(|w| (0.0..=1.0).contains(w)));
     }
 
+    /// C-GMR+ (docs/method.md, section 4): before the switch a start inside the
+    /// demonstrated area is driven by the learned field itself, bit for bit; the switch
+    /// comes at `t_max` at the latest (earlier on a stall); from the switch on the
+    /// certified distance shrinks by the certified Euler factor at every step; and the
+    /// target is reached from near and far starts.
+    #[test]
+    fn plus_keeps_the_learned_field_and_converges_after_the_switch(
+        s in setup().prop_filter("C-GMR+ models", |s| s.plus.is_some()),
+    ) {
+        let model = build(&s);
+        prop_assert_eq!(model.activation().ball_fraction, 0.0);
+        // A component mean is a training point, hence inside the area: omega(0) = 0 and the
+        // first command is the learned field's.
+        let inside = model.gmr().input_mean(0).to_vec();
+        let mut controller = model.controller(&inside).unwrap();
+        prop_assert_eq!(controller.omega(), 0.0);
+        let mut commanded = vec![0.0; s.m];
+        controller.tick(&inside, 1e-3, &mut commanded).unwrap();
+        let learned = cgmr_sim::GmrField::new(model.gmr().clone()).unwrap();
+        let mut expected = vec![0.0; s.m];
+        learned.velocity(&inside, &mut expected, &mut learned.scratch());
+        prop_assert_eq!(&commanded, &expected);
+
+        let rate = model.certified_rate();
+        // The default step; the rollout splits it into sub-steps within the Euler bound.
+        let dt = 0.002;
+        let config = RolloutConfig::builder()
+            .dt(dt)
+            .integrator(Integrator::Euler)
+            .tolerance(Tolerance::RelativeToStart(1e-3))
+            .build()
+            .unwrap();
+        for start in [inside, start_of(&s, &model)] {
+            let rollout = model.rollout(&start, &config).unwrap();
+            let traj = &rollout.trajectory;
+            let substeps = rollout.substeps as f64;
+            let factor = euler_factor(s.measure, rate, dt / substeps).powf(substeps);
+            prop_assert_eq!(traj.outcome(), Outcome::Converged,
+                "ended at {:?} after {} s", traj.last(), traj.duration());
+            prop_assert!(rollout.switch_time <= s.t_max * (1.0 + 1e-9));
+            prop_assert!(rollout.stalled || rollout.switch_time >= s.t_max * (1.0 - 1e-9));
+            // Steps that start after the switch (half a step of slack for the accumulated
+            // times) are steps of the contracted system.
+            let times = traj.times();
+            for i in 1..traj.len() {
+                if times[i - 1] < rollout.switch_time + 0.5 * dt {
+                    continue;
+                }
+                let previous = model.certified_distance(traj.position(i - 1));
+                let now = model.certified_distance(traj.position(i));
+                // As in `contracted_field_decays_at_the_certified_rate`: rounding stays far
+                // below 1e-12 of the distance at the switch per step.
+                let bound = previous * factor * (1.0 + 1e-9) + 1e-12 * previous.max(now);
+                prop_assert!(now <= bound, "step {}: {} > {}", i, now, bound);
+            }
+        }
+    }
+
     /// Far away (1e6 times the data's scale) every field is finite.
     #[test]
     fn finite_far_away(s in setup(), far in prop_oneof![Just(1e6), Just(1e9)]) {
@@ -310,6 +400,12 @@ proptest! {
 
 #[test]
 fn far_start_converges_without_nan() {
+    for plus in [None, Some(0.05)] {
+        far_start_converges_with(plus);
+    }
+}
+
+fn far_start_converges_with(plus: Option<f64>) {
     let s = Setup {
         m: 2,
         weights: vec![0.5, 0.5],
@@ -326,6 +422,7 @@ fn far_start_converges_without_nan() {
         paper_rule: false,
         t_max: 1.0,
         spin: None,
+        plus,
     };
     let model = build(&s);
     let start = start_of(&s, &model);
@@ -366,6 +463,7 @@ fn rotation_dominated_slope_with_mu_2_converges() {
         1.0,
         vec![0.0, 0.0],
         1.0,
+        Paper,
     );
     let rate = model.certified_rate();
     assert!(rate >= 1.0 - 1e-12);
@@ -412,7 +510,15 @@ fn controlled_field_is_not_contracting_but_converges() {
     let mixture =
         GaussianMixture::new(2, vec![0.5, 0.5], [m1, m2].concat(), [c1, c2].concat()).unwrap();
     let gmr = mixture.regression(1).unwrap();
-    let model = assemble(gmr, Measure::L1, GainRule::Minimal, 1.0, vec![0.0], 1.0);
+    let model = assemble(
+        gmr,
+        Measure::L1,
+        GainRule::Minimal,
+        1.0,
+        vec![0.0],
+        1.0,
+        Paper,
+    );
     assert_eq!(model.gains().gains(), &[0.0, 0.0]);
     assert!((model.certified_rate() - 1.0).abs() < 1e-12);
     let field = model.contracted_field();

@@ -114,7 +114,8 @@ fn fig4_geometry<'a>(panel: &Fig4Panel<'a>) -> Result<Fig4Geometry<'a>, FigureEr
 /// without demonstrations, [`FigureError::NotPlanar`] / [`FigureError::NoFiniteData`] for
 /// data that cannot be framed, [`FigureError::Simulation`] if the model rejects the start,
 /// [`FigureError::Draw`] if the file cannot be written.
-pub fn fig4(path: &Path, panels: &[Fig4Panel<'_>]) -> Result<(), FigureError> {
+/// `method` names the row in the title.
+pub fn fig4(path: &Path, method: &str, panels: &[Fig4Panel<'_>]) -> Result<(), FigureError> {
     if panels.is_empty() {
         return Err(FigureError::Empty {
             what: "the panel list",
@@ -124,10 +125,10 @@ pub fn fig4(path: &Path, panels: &[Fig4Panel<'_>]) -> Result<(), FigureError> {
         .iter()
         .map(fig4_geometry)
         .collect::<Result<Vec<_>, _>>()?;
-    draw_fig4(path, &geometries).map_err(draw_error(path))
+    draw_fig4(path, method, &geometries).map_err(draw_error(path))
 }
 
-fn draw_fig4(path: &Path, panels: &[Fig4Geometry<'_>]) -> DrawResult<()> {
+fn draw_fig4(path: &Path, method: &str, panels: &[Fig4Geometry<'_>]) -> DrawResult<()> {
     let columns = panels.len().min(FIG4_COLUMNS);
     let rows = panels.len().div_ceil(columns);
     let title_px = 48;
@@ -138,14 +139,21 @@ fn draw_fig4(path: &Path, panels: &[Fig4Geometry<'_>]) -> DrawResult<()> {
     root.fill(&WHITE)?;
     let (title, grid) = root.split_vertically(title_px);
     let (grid, _) = grid.split_horizontally(grid_width);
+    let key = format!(
+        "{method}: streamlines of the stabilised field (grey); D_r light blue, B_r light red, C_r white;"
+    );
     for (line, text) in [
-        "C-GMR: streamlines of the stabilised field (grey); D_r light blue, B_r light red, C_r white;",
+        key.as_str(),
         "demonstrations black (dot at the start), reproductions red, target ringed.",
     ]
     .iter()
     .enumerate()
     {
-        title.draw(&Text::new(*text, (10, 8 + 19 * line as i32), ("sans-serif", 14)))?;
+        title.draw(&Text::new(
+            *text,
+            (10, 8 + 19 * line as i32),
+            ("sans-serif", 14),
+        ))?;
     }
     for (area, panel) in grid.split_evenly((rows, columns)).iter().zip(panels) {
         draw_fig4_panel(area, panel)?;

@@ -97,7 +97,7 @@ fn renders_all_three_figures_from_a_synthetic_model() {
         },
     ];
     let fig4_path = dir.join("fig4.svg");
-    fig4(&fig4_path, &panels).unwrap();
+    fig4(&fig4_path, "C-GMR", &panels).unwrap();
     let svg = assert_svg(&fig4_path, 20_000);
     assert!(svg.contains("Synthetic") && svg.contains("Single"));
     assert!(svg.contains("<rect") && svg.contains("<polyline"));
@@ -130,7 +130,10 @@ fn renders_all_three_figures_from_a_synthetic_model() {
 fn bad_inputs_are_errors() {
     let dir = out_dir("errors");
     let path = dir.join("x.svg");
-    assert!(matches!(fig4(&path, &[]), Err(FigureError::Empty { .. })));
+    assert!(matches!(
+        fig4(&path, "C-GMR", &[]),
+        Err(FigureError::Empty { .. })
+    ));
     assert!(matches!(
         quantile_bars(&path, "t", "y", &[], true),
         Err(FigureError::Empty { .. })
@@ -143,7 +146,7 @@ fn bad_inputs_are_errors() {
         model: &model,
         reproductions: &[],
     }];
-    match fig4(&path, &no_demos) {
+    match fig4(&path, "C-GMR", &no_demos) {
         Err(FigureError::NoDemonstrations { panel }) => assert_eq!(panel, "Empty"),
         other => panic!("{other:?}"),
     }
@@ -195,7 +198,7 @@ fn renders_lasa_figures() {
         })
         .collect();
     let path = dir.join("fig4.svg");
-    fig4(&path, &panels).unwrap();
+    fig4(&path, "C-GMR", &panels).unwrap();
     assert_svg(&path, 50_000);
     let (sshape, model, _) = &motions[0];
     let (a, b) = (dir.join("fig9a.svg"), dir.join("fig9b.svg"));

@@ -63,7 +63,7 @@ impl BenchConfig {
             demos: 3,
             subsample: 10,
             components: 1..=15,
-            stall_fraction: 0.05,
+            stall_fraction: cgmr_sim::PLUS_STALL_FRACTION,
             gmr_time_cap_factor: 4.0,
             dt: 0.002,
             tolerance_fraction: cgmr_eval::DEFAULT_TOLERANCE_FRACTION,
@@ -156,7 +156,7 @@ impl BenchConfig {
             grid_per_side: self.grid,
             grid_box_scale: cgmr_eval::GRID_BOX_SCALE,
             velocity_error_field:
-                "C-GMR rows: controlled field with omega = c(x) (steady state), B_r from each demonstration's first point; GMR: the GMR field"
+                "C-GMR rows: controlled field with omega = c(x) (steady state), B_r (none for C-GMR+) from each demonstration's first point; GMR: the GMR field"
                     .to_owned(),
         }
     }

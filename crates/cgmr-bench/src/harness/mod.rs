@@ -17,7 +17,7 @@ use crate::report::BenchReport;
 pub struct BenchOutput {
     /// Every figure of the run, aggregated.
     pub report: BenchReport,
-    /// Per motion, the first seed's C-GMR model and reproductions (empty unless
+    /// Per motion, the first seed's C-GMR and C-GMR+ models and reproductions (empty unless
     /// [`BenchConfigBuilder::keep_figures`] was set).
     pub figures: Vec<MotionFigure>,
 }
@@ -27,7 +27,7 @@ pub struct BenchOutput {
 pub struct MotionFigure {
     /// The motion.
     pub name: String,
-    /// The row drawn: C-GMR if it ran, else C-GMR+.
+    /// The row drawn: C-GMR or C-GMR+.
     pub method: Method,
     /// The demonstrations used.
     pub demos: Vec<Demonstration>,

@@ -93,7 +93,7 @@ impl BenchConfig {
             records.reproductions.extend(job.reproductions);
             records.convergence.extend(job.convergence);
             records.failures.extend(job.failures);
-            figures.extend(job.figure);
+            figures.extend(job.figures);
             timing.learning_s += job.learning.as_secs_f64();
             timing.convergence_s += job.convergence_time.as_secs_f64();
         }
@@ -174,9 +174,8 @@ impl BenchConfig {
         let learning = learning_start.elapsed();
 
         let is_first_seed = seed == self.first_seed;
-        let figure_method = [Method::Cgmr, Method::CgmrPlus]
-            .into_iter()
-            .find(|m| self.methods.contains(m));
+        // The figures draw the paper's row and the project's, beside each other.
+        let figure_methods = [Method::Cgmr, Method::CgmrPlus];
         let starts = if is_first_seed {
             grid_starts(demos, self.grid)
         } else {
@@ -234,7 +233,7 @@ impl BenchConfig {
                     )
                     .map_err(metric_error(method))?;
                     row_out.reproductions.push(record);
-                    if self.keep_figures && is_first_seed && Some(method) == figure_method {
+                    if self.keep_figures && is_first_seed && figure_methods.contains(&method) {
                         figure_reproductions.push(reproduction.trajectory);
                     }
                 }
@@ -266,7 +265,7 @@ impl BenchConfig {
                     .as_ref()
                     .filter(|_| !figure_reproductions.is_empty())
                 {
-                    row_out.figure = Some(MotionFigure {
+                    row_out.figures.push(MotionFigure {
                         name: motion.to_owned(),
                         method,
                         demos: demos.to_vec(),
@@ -323,16 +322,14 @@ fn reproduction_metrics(
 }
 
 impl JobOutput {
-    /// Appends what one row measured (its figure replaces any earlier one).
+    /// Appends what one row measured.
     fn absorb(&mut self, row: JobOutput) {
         self.failures.extend(row.failures);
         self.runs.extend(row.runs);
         self.reproductions.extend(row.reproductions);
         self.convergence.extend(row.convergence);
         self.convergence_time += row.convergence_time;
-        if row.figure.is_some() {
-            self.figure = row.figure;
-        }
+        self.figures.extend(row.figures);
     }
 }
 
@@ -342,7 +339,7 @@ struct JobOutput {
     runs: Vec<RunRecord>,
     reproductions: Vec<ReproductionRecord>,
     convergence: Vec<ConvergenceRecord>,
-    figure: Option<MotionFigure>,
+    figures: Vec<MotionFigure>,
     learning: Duration,
     convergence_time: Duration,
 }
@@ -441,9 +438,11 @@ mod tests {
         {
             assert!(r.converged, "{r:?}");
         }
-        assert_eq!(one.figures.len(), 1);
+        // C-GMR and C-GMR+ are drawn, in row order.
+        assert_eq!(one.figures.len(), 2);
         assert_eq!(one.figures[0].method, Method::Cgmr);
-        assert_eq!(one.figures[0].reproductions.len(), 3);
+        assert_eq!(one.figures[1].method, Method::CgmrPlus);
+        assert!(one.figures.iter().all(|f| f.reproductions.len() == 3));
         assert_eq!(report.methods.len(), methods);
     }
 }

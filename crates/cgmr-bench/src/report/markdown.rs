@@ -17,8 +17,9 @@ impl BenchReport {
             "{} motions x {} demonstrations x {} runs (seeds {}..={}); training subsample {}, \
              BIC over K = {}..={}; reproduction from each demonstration's first point, {} with \
              dt = {} s, arrival within {}% of the start's distance to the target, time cap: \
-             C-GMR rows {}; GMR {} x the longest demonstration. C-GMR+ stall threshold {}% of the \
-             median demonstrated speed. V_e: {}. Convergence: {}x{} grid over {}x the data's \
+             C-GMR rows {}; GMR {} x the longest demonstration. C-GMR: the paper's activation \
+             (B_r 15% of the start-target distance, alpha 0.1, no stall handling); C-GMR+: no \
+             B_r, alpha 0.01, stall threshold {}% of the median demonstrated speed. V_e: {}. Convergence: {}x{} grid over {}x the data's \
              bounding box, first seed, arrival within {}% of the box's diagonal. Cells: median [10%, 90%].",
             s.motions.len(),
             s.demos,

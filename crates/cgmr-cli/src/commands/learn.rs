@@ -33,6 +33,7 @@ pub fn run(args: &LearnArgs) -> Result<(), CliError> {
         seed: args.seed,
         subsample: args.subsample,
         stall: args.stall,
+        plus: args.plus,
     };
     let config = engine::learn_config(&settings).map_err(|e| CliError::usage(e.to_string()))?;
     let samples: usize = demos.iter().map(Demonstration::len).sum();

@@ -8,6 +8,15 @@ use cgmr_gmm::{Criterion, EmConfig};
 
 use crate::SimError;
 
+/// `alpha` of the C-GMR+ demonstration area ([`CgmrConfigBuilder::plus`]): a margin
+/// around the paper's `0.1`, so that a reproduction brushing the edge of the demonstrated
+/// area keeps following the learned field.
+pub const PLUS_ALPHA: f64 = 0.01;
+
+/// The C-GMR+ stall threshold ([`CgmrConfigBuilder::plus`]), a fraction of the median
+/// demonstrated speed.
+pub const PLUS_STALL_FRACTION: f64 = 0.05;
+
 /// Settings of [`CgmrConfig::learn`](crate::CgmrConfig::learn). Build with
 /// [`CgmrConfig::builder`] (validated once by [`CgmrConfigBuilder::build`]), or take
 /// [`CgmrConfig::default`].
@@ -130,6 +139,22 @@ impl CgmrConfig {
     /// The explicit default rollout step (s), if set.
     pub fn rollout_dt(&self) -> Option<f64> {
         self.rollout_dt
+    }
+
+    /// `alpha` of the demonstration area.
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
+    /// The radius of `B_r` as a fraction of the start-target distance.
+    pub fn ball_fraction(&self) -> f64 {
+        self.ball_fraction
+    }
+
+    /// The stall threshold as a fraction of the median demonstrated speed, if stalls are
+    /// handled.
+    pub fn stall_fraction(&self) -> Option<f64> {
+        self.stall_fraction
     }
 
     /// The gain settings for a contraction rate `rate` (1/s).
@@ -268,6 +293,20 @@ impl CgmrConfigBuilder {
         self
     }
 
+    /// The C-GMR+ activation (docs/method.md, section 4): no target ball
+    /// (`ball_fraction(0.0)`), so the learned field drives the whole demonstrated area
+    /// including the approach to the target; stall handling at
+    /// [`PLUS_STALL_FRACTION`] of the median demonstrated speed, which switches the
+    /// controller on for good where the learned motion stops (at the target or at a
+    /// spurious attractor); and `alpha =` [`PLUS_ALPHA`], a margin around the demonstrated
+    /// area. Theorem 2 holds unchanged: the controller is on for good from `t_switch <=
+    /// t_max` on. Later settings override these.
+    pub fn plus(self) -> Self {
+        self.ball_fraction(0.0)
+            .alpha(PLUS_ALPHA)
+            .stall_detection(Some(PLUS_STALL_FRACTION))
+    }
+
     /// The target `x*` (default: mean of the demonstrations' last points).
     pub fn target(mut self, target: Option<Vec<f64>>) -> Self {
         self.config.target = target;
@@ -358,6 +397,31 @@ mod tests {
             SimError::Core(CoreError::InvalidParameter { parameter, .. }) => parameter,
             other => panic!("unexpected error {other}"),
         }
+    }
+
+    #[test]
+    fn plus_sets_the_c_gmr_plus_activation_and_later_settings_win() {
+        let plus = CgmrConfig::builder().plus().build().unwrap();
+        assert_eq!(plus.ball_fraction(), 0.0);
+        assert_eq!(plus.alpha(), PLUS_ALPHA);
+        assert_eq!(plus.stall_fraction(), Some(PLUS_STALL_FRACTION));
+        // Everything else is the default.
+        let default = CgmrConfig::default();
+        assert_eq!(
+            plus.to_builder()
+                .ball_fraction(default.ball_fraction())
+                .alpha(default.alpha())
+                .stall_detection(None)
+                .build()
+                .unwrap(),
+            default
+        );
+        let wider = CgmrConfig::builder()
+            .plus()
+            .ball_fraction(0.05)
+            .build()
+            .unwrap();
+        assert_eq!(wider.ball_fraction(), 0.05);
     }
 
     #[test]

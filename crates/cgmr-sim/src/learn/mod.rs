@@ -12,7 +12,7 @@ use cgmr_data::{Demonstration, joint_matrix};
 use cgmr_gmm::{ComponentScore, EmConfig, Init, Scaling, SelectionConfig};
 use cgmr_region::DemonstrationArea;
 
-pub use config::{CgmrConfig, CgmrConfigBuilder};
+pub use config::{CgmrConfig, CgmrConfigBuilder, PLUS_ALPHA, PLUS_STALL_FRACTION};
 pub use report::{LearnReport, StageTimings};
 
 use crate::SimError;
