@@ -1,12 +1,12 @@
 //! Speed of the BIC sweep that model selection runs on a LASA-sized motion, and of one GMR
 //! prediction (the velocity field evaluated at one point).
 //!
-//! Goals (docs/performance.md): sweep K = 1..15 on 300 x 4 samples under 20 ms on one
-//! thread; one 2-D prediction with K = 10 under 100 ns.
+//! Goals (docs/performance.md): sweep K = 1..15 on 300 x 4 samples under 4.5 ms on one
+//! thread and 1.8 times faster on two cores; one 2-D prediction with K = 10 under 100 ns.
 
 use std::hint::black_box;
 
-use cgmr_gmm::{Criterion as Score, EmConfig, GaussianMixture, select_components};
+use cgmr_gmm::{Criterion as Score, EmConfig, GaussianMixture, SelectionConfig, select_components};
 use criterion::{Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -73,6 +73,19 @@ fn bic_sweep(c: &mut Criterion) {
     c.bench_function("bic_sweep_k1_15_300x4", |b| {
         b.iter(|| {
             select_components(1..=15, &template, 4, black_box(&data), Score::Bic)
+                .expect("the synthetic motion fits")
+        })
+    });
+    // The same sweep with the fits spread over rayon's pool (one thread per core).
+    let parallel = SelectionConfig::builder()
+        .components(1..=15)
+        .parallel(true)
+        .build()
+        .expect("valid selection settings");
+    c.bench_function("bic_sweep_k1_15_300x4_parallel", |b| {
+        b.iter(|| {
+            parallel
+                .select(&template, 4, black_box(&data))
                 .expect("the synthetic motion fits")
         })
     });

@@ -9,6 +9,8 @@
 
 use rand::Rng;
 
+use crate::em::Isa;
+
 /// Lloyd iteration cap (scikit-learn's `max_iter=300`).
 const MAX_LLOYD_ITERATIONS: usize = 300;
 /// Relative centre-shift tolerance (scikit-learn's `tol=1e-4`).
@@ -24,6 +26,10 @@ pub(crate) struct KMeans {
     candidate_sq: Vec<f64>,
     best_sq: Vec<f64>,
     previous_labels: Vec<usize>,
+    /// The data transposed, `d x n`, so that distances vectorise across the samples.
+    columns: Vec<f64>,
+    /// Which build runs (identical results whichever it is, see [`Isa`]).
+    pub(crate) isa: Isa,
 }
 
 #[inline]
@@ -42,7 +48,44 @@ impl KMeans {
         rng: &mut R,
         labels: &mut [usize],
     ) {
+        match self.isa {
+            Isa::Portable => self.cluster_body(data, d, k, rng, labels),
+            // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2 and FMA.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.cluster_avx2(data, d, k, rng, labels) },
+        }
+    }
+
+    /// [`KMeans::cluster`] compiled with AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn cluster_avx2<R: Rng>(
+        &mut self,
+        data: &[f64],
+        d: usize,
+        k: usize,
+        rng: &mut R,
+        labels: &mut [usize],
+    ) {
+        self.cluster_body(data, d, k, rng, labels);
+    }
+
+    #[inline(always)]
+    fn cluster_body<R: Rng>(
+        &mut self,
+        data: &[f64],
+        d: usize,
+        k: usize,
+        rng: &mut R,
+        labels: &mut [usize],
+    ) {
         let n = data.len() / d;
+        self.columns.resize(n * d, 0.0);
+        for (i, x) in data.chunks_exact(d).enumerate() {
+            for (j, v) in x.iter().enumerate() {
+                self.columns[j * n + i] = *v;
+            }
+        }
         debug_assert!(k >= 1 && k <= n && labels.len() == n);
         self.centres.resize(k * d, 0.0);
         self.new_centres.resize(k * d, 0.0);
@@ -53,7 +96,7 @@ impl KMeans {
 
         let tolerance = RELATIVE_TOLERANCE * mean_feature_variance(data, d);
         for _ in 0..MAX_LLOYD_ITERATIONS {
-            self.assign(data, d, k, labels);
+            self.assign(d, k, labels);
             self.update_centres(data, d, k, labels);
             let shift: f64 = self
                 .centres
@@ -68,20 +111,20 @@ impl KMeans {
             self.previous_labels.copy_from_slice(labels);
         }
         // Labels consistent with the final centres, as scikit-learn's closing E-step.
-        self.assign(data, d, k, labels);
+        self.assign(d, k, labels);
     }
 
     /// Greedy k-means++ (Arthur & Vassilvitskii; scikit-learn's variant with several
     /// candidates per step, keeping the one that lowers the potential most).
+    #[inline(always)]
     fn seed_plus_plus<R: Rng>(&mut self, data: &[f64], d: usize, k: usize, rng: &mut R) {
         let n = data.len() / d;
         let trials = 2 + (k as f64).ln().floor() as usize;
         let first = rng.random_range(0..n);
         self.centres[..d].copy_from_slice(&data[first * d..(first + 1) * d]);
         let first_row = &data[first * d..(first + 1) * d];
-        self.closest_sq.clear();
-        self.closest_sq
-            .extend(data.chunks_exact(d).map(|x| squared_distance(x, first_row)));
+        self.closest_sq.resize(n, 0.0);
+        distances_to(&self.columns, n, first_row, &mut self.closest_sq);
         let mut potential: f64 = self.closest_sq.iter().sum();
         self.candidate_sq.resize(n, 0.0);
         self.best_sq.resize(n, 0.0);
@@ -92,14 +135,10 @@ impl KMeans {
                 let target = rng.random::<f64>() * potential;
                 let candidate = sample_by_cumulative(&self.closest_sq, target);
                 let row = &data[candidate * d..(candidate + 1) * d];
+                distances_to(&self.columns, n, row, &mut self.candidate_sq);
                 let mut candidate_potential = 0.0;
-                for ((out, x), closest) in self
-                    .candidate_sq
-                    .iter_mut()
-                    .zip(data.chunks_exact(d))
-                    .zip(&self.closest_sq)
-                {
-                    *out = squared_distance(x, row).min(*closest);
+                for (out, closest) in self.candidate_sq.iter_mut().zip(&self.closest_sq) {
+                    *out = out.min(*closest);
                     candidate_potential += *out;
                 }
                 if best.is_none_or(|(_, p)| candidate_potential < p) {
@@ -115,17 +154,33 @@ impl KMeans {
         }
     }
 
-    /// Nearest centre of every sample (ties go to the lower index).
-    fn assign(&self, data: &[f64], d: usize, k: usize, labels: &mut [usize]) {
-        for (x, label) in data.chunks_exact(d).zip(labels.iter_mut()) {
-            let mut best = (0, f64::INFINITY);
-            for c in 0..k {
-                let dist = squared_distance(x, &self.centres[c * d..(c + 1) * d]);
-                if dist < best.1 {
-                    best = (c, dist);
-                }
+    /// Nearest centre of every sample (ties go to the lower index), one centre at a time
+    /// over all samples (in `candidate_sq`, the nearest distance so far in `best_sq`).
+    #[inline(always)]
+    fn assign(&mut self, d: usize, k: usize, labels: &mut [usize]) {
+        let n = labels.len();
+        self.best_sq.resize(n, 0.0);
+        self.candidate_sq.resize(n, 0.0);
+        self.best_sq.fill(f64::INFINITY);
+        labels.fill(0);
+        for c in 0..k {
+            distances_to(
+                &self.columns,
+                n,
+                &self.centres[c * d..(c + 1) * d],
+                &mut self.candidate_sq,
+            );
+            for ((best, label), &dist) in self
+                .best_sq
+                .iter_mut()
+                .zip(labels.iter_mut())
+                .zip(&self.candidate_sq)
+            {
+                // Both stores unconditional: a blend, not a masked store.
+                let closer = dist < *best;
+                *best = if closer { dist } else { *best };
+                *label = if closer { c } else { *label };
             }
-            *label = best.0;
         }
     }
 
@@ -181,6 +236,28 @@ impl KMeans {
             self.new_centres[c * d..(c + 1) * d]
                 .iter_mut()
                 .for_each(|v| *v *= inv);
+        }
+    }
+}
+
+/// `|x_i - point|^2` for every sample `i` of the `d x n` `columns` into `out`, summed over
+/// the coordinates in order, as [`squared_distance`] does (its first term, `>= +0`, is the
+/// same whether the sum starts from `+0` or `-0`), but vectorised across the samples.
+#[inline(always)]
+fn distances_to(columns: &[f64], n: usize, point: &[f64], out: &mut [f64]) {
+    let out = &mut out[..n];
+    for (j, &p) in point.iter().enumerate() {
+        let column = &columns[j * n..(j + 1) * n];
+        if j == 0 {
+            for (o, x) in out.iter_mut().zip(column) {
+                let t = x - p;
+                *o = t * t;
+            }
+        } else {
+            for (o, x) in out.iter_mut().zip(column) {
+                let t = x - p;
+                *o += t * t;
+            }
         }
     }
 }

@@ -98,6 +98,7 @@ pub struct SelectionConfig {
     components: RangeInclusive<usize>,
     criterion: Criterion,
     patience: Option<usize>,
+    parallel: bool,
 }
 
 impl Default for SelectionConfig {
@@ -106,6 +107,7 @@ impl Default for SelectionConfig {
             components: 1..=15,
             criterion: Criterion::Bic,
             patience: None,
+            parallel: false,
         }
     }
 }
@@ -137,6 +139,18 @@ impl SelectionConfigBuilder {
     /// rises, also stops a criterion that zigzags above its minimum.)
     pub fn patience(mut self, patience: Option<usize>) -> Self {
         self.config.patience = patience;
+        self
+    }
+
+    /// Fit the component counts in parallel on rayon's global thread pool (off by default;
+    /// needs the `parallel` feature, on by default, and runs serially without it). The
+    /// result is the serial sweep's bit for bit whatever the number of threads: each fit
+    /// depends only on its `K`, and the scores are taken in increasing `K`. Progress
+    /// callbacks then come in increasing `K` too, but in bursts. With
+    /// [`patience`](Self::patience), up to one fit per thread beyond the serial sweep's
+    /// stopping point is computed and discarded.
+    pub fn parallel(mut self, parallel: bool) -> Self {
+        self.config.parallel = parallel;
         self
     }
 
@@ -194,6 +208,11 @@ impl SelectionConfig {
         self.patience
     }
 
+    /// Whether the fits run in parallel.
+    pub fn parallel(&self) -> bool {
+        self.parallel
+    }
+
     /// Fits one mixture per `K` of the range with the settings of `em` (its own `K` is
     /// ignored) on `data` (`n x dim`, row-major) and keeps the one with the lowest
     /// criterion (the smaller `K` on ties).
@@ -234,49 +253,50 @@ impl SelectionConfig {
         em.builder_with_components(end).build()?;
         let prepared = Prepared::new(em.scaling(), dim, data)?;
 
-        let criterion = self.criterion;
-        let ln_n = (n as f64).ln();
-        let mut workspace = Workspace::new(n, dim, end);
-        let mut scores: Vec<ComponentScore> = Vec::with_capacity(end - start + 1);
-        let mut best: Option<(ComponentScore, GaussianMixture, FitReport)> = None;
-        let mut since_best = 0;
-        let mut stopped_early = false;
-        for k in self.components.clone() {
+        let fit = |k: usize, workspace: &mut Workspace| -> Fitted {
             let config = em.builder_with_components(k).build()?;
-            let (model, report) =
-                config
-                    .fit_prepared(&prepared, &mut workspace)
-                    .map_err(|source| GmmError::SelectionFailed {
-                        n_components: k,
-                        source: Box::new(source),
-                    })?;
-            let p = model.n_parameters() as f64;
-            let fit_term = -2.0 * n as f64 * report.mean_log_likelihood;
-            let score = ComponentScore {
-                n_components: k,
-                n_parameters: model.n_parameters(),
-                mean_log_likelihood: report.mean_log_likelihood,
-                bic: fit_term + p * ln_n,
-                aic: fit_term + 2.0 * p,
-                iterations: report.iterations,
-                converged: report.converged,
-            };
-            if best
-                .as_ref()
-                .is_none_or(|(b, _, _)| score.score(criterion) < b.score(criterion))
-            {
-                best = Some((score.clone(), model, report));
-                since_best = 0;
-            } else {
-                since_best += 1;
-            }
-            on_fit(&score);
-            scores.push(score);
-            if self.patience.is_some_and(|p| since_best >= p) && k < end {
-                stopped_early = true;
-                break;
+            config
+                .fit_prepared(&prepared, workspace)
+                .map_err(|source| GmmError::SelectionFailed {
+                    n_components: k,
+                    source: Box::new(source),
+                })
+        };
+        let mut sweep = Sweep {
+            criterion: self.criterion,
+            patience: self.patience,
+            end,
+            n,
+            scores: Vec::with_capacity(end - start + 1),
+            best: None,
+            since_best: 0,
+            stopped_early: false,
+            on_fit,
+        };
+        if self.parallel && cfg!(feature = "parallel") {
+            #[cfg(feature = "parallel")]
+            parallel_sweep(
+                self.components.clone(),
+                self.patience.is_some(),
+                &mut sweep,
+                &|k, ws| fit(k, ws),
+                || Workspace::new(n, dim, end),
+            )?;
+        } else {
+            let mut workspace = Workspace::new(n, dim, end);
+            for k in self.components.clone() {
+                if !sweep.push(k, fit(k, &mut workspace))? {
+                    break;
+                }
             }
         }
+        let Sweep {
+            criterion,
+            scores,
+            best,
+            stopped_early,
+            ..
+        } = sweep;
         let Some((best_score, best_model, best_report)) = best else {
             return Err(GmmError::EmptyRange { start, end });
         };
@@ -291,6 +311,122 @@ impl SelectionConfig {
             best_report,
         })
     }
+}
+
+/// The outcome of one fit of a sweep.
+type Fitted = Result<(GaussianMixture, FitReport), GmmError>;
+
+/// The bookkeeping of a sweep: scores, the best model so far and the early-stopping rule,
+/// fed the fits in increasing `K`, however they were computed.
+struct Sweep<'f> {
+    criterion: Criterion,
+    patience: Option<usize>,
+    end: usize,
+    n: usize,
+    scores: Vec<ComponentScore>,
+    best: Option<(ComponentScore, GaussianMixture, FitReport)>,
+    since_best: usize,
+    stopped_early: bool,
+    on_fit: &'f mut dyn FnMut(&ComponentScore),
+}
+
+impl Sweep<'_> {
+    /// Takes the fit of `k` (the next `K` of the range); `Ok(false)` once the sweep stops
+    /// early.
+    fn push(&mut self, k: usize, fitted: Fitted) -> Result<bool, GmmError> {
+        let (model, report) = fitted?;
+        let criterion = self.criterion;
+        let n = self.n;
+        let ln_n = (n as f64).ln();
+        let p = model.n_parameters() as f64;
+        let fit_term = -2.0 * n as f64 * report.mean_log_likelihood;
+        let score = ComponentScore {
+            n_components: k,
+            n_parameters: model.n_parameters(),
+            mean_log_likelihood: report.mean_log_likelihood,
+            bic: fit_term + p * ln_n,
+            aic: fit_term + 2.0 * p,
+            iterations: report.iterations,
+            converged: report.converged,
+        };
+        if self
+            .best
+            .as_ref()
+            .is_none_or(|(b, _, _)| score.score(criterion) < b.score(criterion))
+        {
+            self.best = Some((score.clone(), model, report));
+            self.since_best = 0;
+        } else {
+            self.since_best += 1;
+        }
+        (self.on_fit)(&score);
+        self.scores.push(score);
+        if self.patience.is_some_and(|p| self.since_best >= p) && k < self.end {
+            self.stopped_early = true;
+            return Ok(false);
+        }
+        Ok(true)
+    }
+}
+
+/// The fits of `range` on rayon's pool, fed to `sweep` in increasing `K`, so that the
+/// result is the serial sweep's. Every fit is a pure function of `K` (a fit resets every
+/// buffer of its workspace it reads), so which worker runs it changes nothing.
+///
+/// Without early stopping, all `K` are fitted at once, the largest (slowest) first, each
+/// worker taking the next `K` when it is done: the classic longest-first list schedule,
+/// whose finishing times differ by at most one fit of the smallest `K`. With early
+/// stopping, which `K` are fitted depends on the scores, so the range is fitted in
+/// windows of one `K` per worker, in increasing `K`, stopping after the window where the
+/// serial sweep stops: at most one fit per worker beyond what the serial sweep fits.
+#[cfg(feature = "parallel")]
+fn parallel_sweep(
+    range: RangeInclusive<usize>,
+    early_stopping: bool,
+    sweep: &mut Sweep<'_>,
+    fit: &(dyn Fn(usize, &mut Workspace) -> Fitted + Sync),
+    workspace: impl Fn() -> Workspace + Sync,
+) -> Result<(), GmmError> {
+    use rayon::prelude::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    let workers = rayon::current_num_threads().max(1);
+    let (start, end) = (*range.start(), *range.end());
+    let window = if early_stopping {
+        workers
+    } else {
+        end - start + 1
+    };
+    let mut low = start;
+    while low <= end {
+        let high = end.min(low.saturating_add(window - 1));
+        let next = AtomicUsize::new(0);
+        let count = high - low + 1;
+        let mut done: Vec<(usize, Fitted)> = (0..workers.min(count))
+            .into_par_iter()
+            .flat_map_iter(|_| {
+                let mut ws = workspace();
+                let mut out = Vec::new();
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= count {
+                        break;
+                    }
+                    let k = high - i;
+                    out.push((k, fit(k, &mut ws)));
+                }
+                out
+            })
+            .collect();
+        done.sort_unstable_by_key(|(k, _)| *k);
+        for (k, fitted) in done {
+            if !sweep.push(k, fitted)? {
+                return Ok(());
+            }
+        }
+        low = high + 1;
+    }
+    Ok(())
 }
 
 /// Fits one mixture per `K` in `ks` with the settings of `em` (its own `K` is ignored) on

@@ -1,6 +1,34 @@
 //! Per-component kernels of the E- and M-steps: const-generic ones for small dimensions,
 //! general ones for any dimension, and the vectorisable reductions and `exp` they use.
 
+/// Which build of the E- and M-steps runs: the portable one (the crate's baseline target,
+/// SSE2 on x86-64) or the very same code compiled with AVX2 and FMA enabled, chosen at run
+/// time. The two perform the same IEEE operations in the same order (no `mul_add` is
+/// written anywhere in them, and Rust never contracts `a * b + c` into an FMA on its own),
+/// so their results are identical bit for bit; only the width of the SIMD registers the
+/// lane arrays are mapped to differs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(crate) enum Isa {
+    /// The baseline target's instructions.
+    #[default]
+    Portable,
+    /// AVX2 and FMA, checked at run time.
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Isa {
+    /// The widest build this CPU can run.
+    pub(crate) fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            return Isa::Avx2;
+        }
+        Isa::Portable
+    }
+}
+
 /// Samples processed together by the fixed-dimension kernels: lane arrays of this width
 /// are what the compiler turns into SIMD registers.
 const LANES: usize = 4;
@@ -11,7 +39,7 @@ const LANES: usize = 4;
 // Index loops over the lanes and the triangle keep the arithmetic in the straight-line form
 // the vectoriser recognises.
 #[allow(clippy::needless_range_loop)]
-#[inline]
+#[inline(always)]
 pub(super) fn log_probs_fixed<const D: usize>(
     columns: &[f64],
     precision: &[f64],
@@ -31,16 +59,26 @@ pub(super) fn log_probs_fixed<const D: usize>(
                 *v = c - m[j];
             }
         }
+        // Each sum starts from its first term rather than from `0.0 +` it: the same value
+        // but for the sign of a zero, which squaring removes (`w`), or none at all (`quad`,
+        // a sum of squares, `>= +0`).
         let mut quad = [0.0; LANES];
         for r in 0..D {
             let mut w = [0.0; LANES];
-            for j in 0..=r {
+            for l in 0..LANES {
+                w[l] = p[r][0] * x[0][l];
+            }
+            for j in 1..=r {
                 for l in 0..LANES {
                     w[l] += p[r][j] * x[j][l];
                 }
             }
             for l in 0..LANES {
-                quad[l] += w[l] * w[l];
+                quad[l] = if r == 0 {
+                    w[l] * w[l]
+                } else {
+                    quad[l] + w[l] * w[l]
+                };
             }
         }
         for (o, q) in out[base..base + LANES].iter_mut().zip(quad) {
@@ -61,7 +99,15 @@ pub(super) fn log_probs_fixed<const D: usize>(
 /// Weighted mean and covariance (lower triangle mirrored, before regularisation) of the
 /// samples with weights `resp` and `inv_mass = 1 / total weight`, for a dimension known at
 /// compile time: two passes, `LANES` samples at a time.
-#[inline]
+///
+/// Every sum has `LANES` interleaved partial sums (sample `i` goes to partial sum `i % LANES`),
+/// combined as `(s0 + s1) + (s2 + s3)`, then the leftover samples' sum: a fixed order,
+/// whatever SIMD width the lanes are mapped to. The covariance's partial sums are kept for
+/// the lower triangle only, packed, so that they stay in registers.
+// Index loops over the lanes and the triangle keep the arithmetic in the straight-line form
+// the vectoriser recognises.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
 pub(super) fn moments_fixed<const D: usize>(
     columns: &[f64],
     resp: &[f64],
@@ -73,15 +119,9 @@ pub(super) fn moments_fixed<const D: usize>(
     let whole = n - n % LANES;
     let mut x = [[0.0; LANES]; D];
     let mut r = [0.0; LANES];
-    let load = |base: usize, x: &mut [[f64; LANES]; D], r: &mut [f64; LANES]| {
-        r.copy_from_slice(&resp[base..base + LANES]);
-        for (j, lanes) in x.iter_mut().enumerate() {
-            lanes.copy_from_slice(&columns[j * n + base..j * n + base + LANES]);
-        }
-    };
     let mut sums = [[0.0; LANES]; D];
     for base in (0..whole).step_by(LANES) {
-        load(base, &mut x, &mut r);
+        load_block(columns, resp, n, base, &mut x, &mut r);
         for j in 0..D {
             for l in 0..LANES {
                 sums[j][l] += r[l] * x[j][l];
@@ -93,19 +133,24 @@ pub(super) fn moments_fixed<const D: usize>(
         let tail: f64 = (whole..n).map(|i| resp[i] * columns[j * n + i]).sum();
         m[j] = ((sums[j][0] + sums[j][1]) + (sums[j][2] + sums[j][3]) + tail) * inv_mass;
     }
-    let mut cross = [[[0.0; LANES]; D]; D];
+    // Packed lower triangle, row by row: entry (a, b), b <= a, at a (a + 1) / 2 + b.
+    let mut cross = [[0.0; LANES]; MAX_TRIANGLE];
     for base in (0..whole).step_by(LANES) {
-        load(base, &mut x, &mut r);
-        for (j, lanes) in x.iter_mut().enumerate() {
-            for v in lanes.iter_mut() {
-                *v -= m[j];
+        load_block(columns, resp, n, base, &mut x, &mut r);
+        for j in 0..D {
+            for l in 0..LANES {
+                x[j][l] -= m[j];
             }
         }
         for a in 0..D {
-            let weighted: [f64; LANES] = std::array::from_fn(|l| r[l] * x[a][l]);
+            let mut weighted = [0.0; LANES];
+            for l in 0..LANES {
+                weighted[l] = r[l] * x[a][l];
+            }
             for b in 0..=a {
+                let t = a * (a + 1) / 2 + b;
                 for l in 0..LANES {
-                    cross[a][b][l] += weighted[l] * x[b][l];
+                    cross[t][l] += weighted[l] * x[b][l];
                 }
             }
         }
@@ -115,7 +160,7 @@ pub(super) fn moments_fixed<const D: usize>(
             let tail: f64 = (whole..n)
                 .map(|i| resp[i] * (columns[a * n + i] - m[a]) * (columns[b * n + i] - m[b]))
                 .sum();
-            let s = &cross[a][b];
+            let s = &cross[a * (a + 1) / 2 + b];
             let v = ((s[0] + s[1]) + (s[2] + s[3]) + tail) * inv_mass;
             cov_out[a * D + b] = v;
             cov_out[b * D + a] = v;
@@ -124,8 +169,28 @@ pub(super) fn moments_fixed<const D: usize>(
     mean_out.copy_from_slice(&m);
 }
 
+/// Entries of the packed lower triangle of the largest fixed-dimension kernel (`d = 6`).
+const MAX_TRIANGLE: usize = 21;
+
+/// Samples `base..base + LANES` of the weights and of every column.
+#[inline(always)]
+fn load_block<const D: usize>(
+    columns: &[f64],
+    resp: &[f64],
+    n: usize,
+    base: usize,
+    x: &mut [[f64; LANES]; D],
+    r: &mut [f64; LANES],
+) {
+    r.copy_from_slice(&resp[base..base + LANES]);
+    for (j, lanes) in x.iter_mut().enumerate() {
+        lanes.copy_from_slice(&columns[j * n + base..j * n + base + LANES]);
+    }
+}
+
 /// [`log_probs_fixed`] for any dimension, from centred columns: one elementwise pass per
 /// entry of the triangular factor.
+#[inline(always)]
 pub(super) fn log_probs_any(
     centred: &[f64],
     precision: &[f64],
@@ -156,6 +221,7 @@ pub(super) fn log_probs_any(
 }
 
 /// [`moments_fixed`] for any dimension: one vectorised dot product per entry.
+#[inline(always)]
 pub(super) fn moments_any(
     columns: &[f64],
     resp: &[f64],
@@ -189,7 +255,7 @@ pub(super) fn moments_any(
 }
 
 /// `columns - mean` per coordinate (`d x n`) into `out`.
-#[inline]
+#[inline(always)]
 pub(super) fn center_columns(columns: &[f64], mean: &[f64], n: usize, out: &mut [f64]) {
     for (j, &m) in mean.iter().enumerate() {
         for (o, x) in out[j * n..(j + 1) * n]
@@ -202,7 +268,7 @@ pub(super) fn center_columns(columns: &[f64], mean: &[f64], n: usize, out: &mut 
 }
 
 /// Sum with four interleaved accumulators: a fixed order the compiler can vectorise.
-#[inline]
+#[inline(always)]
 pub(super) fn sum(a: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let chunks = a.chunks_exact(4);
@@ -216,7 +282,7 @@ pub(super) fn sum(a: &[f64]) -> f64 {
 }
 
 /// Dot product with four interleaved accumulators (see [`sum`]).
-#[inline]
+#[inline(always)]
 pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
@@ -238,8 +304,49 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// relative error below `1e-15`. Results below `exp(-708)` (about `3e-308`, the edge of
 /// the normal range) are flushed to zero: next to the largest term of a log-sum-exp, which
 /// is 1, they are far below rounding.
-#[inline]
+#[inline(always)]
 pub(super) fn exp_non_positive(x: f64) -> f64 {
+    exp_non_positive_lanes([x])[0]
+}
+
+/// Samples per step of [`exp_shift_accumulate`]: four 4-wide registers with AVX2, whose
+/// four independent polynomial chains the CPU interleaves (one chain alone is bound by the
+/// latency of its 22 dependent operations).
+const EXP_BLOCK: usize = 16;
+
+/// `values[i] = exp(values[i] - shift[i])` and `sums[i] += values[i]`, for arguments `<= 0`
+/// (see [`exp_non_positive`]), `EXP_BLOCK` samples at a time.
+#[inline(always)]
+pub(super) fn exp_shift_accumulate(values: &mut [f64], shift: &[f64], sums: &mut [f64]) {
+    let n = values.len();
+    let (shift, sums) = (&shift[..n], &mut sums[..n]);
+    let whole = n - n % EXP_BLOCK;
+    for base in (0..whole).step_by(EXP_BLOCK) {
+        let v = &mut values[base..base + EXP_BLOCK];
+        let m = &shift[base..base + EXP_BLOCK];
+        let e = exp_non_positive_lanes::<EXP_BLOCK>(std::array::from_fn(|l| v[l] - m[l]));
+        v.copy_from_slice(&e);
+        for (s, e) in sums[base..base + EXP_BLOCK].iter_mut().zip(e) {
+            *s += e;
+        }
+    }
+    for ((v, m), s) in values[whole..]
+        .iter_mut()
+        .zip(&shift[whole..])
+        .zip(&mut sums[whole..])
+    {
+        let e = exp_non_positive(*v - m);
+        *v = e;
+        *s += e;
+    }
+}
+
+/// [`exp_non_positive`] of every lane: the one implementation, each step applied lane by
+/// lane, so that `L` lanes run as independent SIMD chains.
+// Index loops over the lanes keep every step a plain elementwise map.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn exp_non_positive_lanes<const L: usize>(x: [f64; L]) -> [f64; L] {
     const LOG2_E: f64 = std::f64::consts::LOG2_E;
     // ln 2 split so that `k * LN2_HI` is exact for |k| < 2^11.
     const LN2_HI: f64 = 6.931_471_803_691_238e-1;
@@ -247,13 +354,9 @@ pub(super) fn exp_non_positive(x: f64) -> f64 {
     // Adding 1.5 * 2^52 rounds to an integer held in the low mantissa bits.
     const ROUND: f64 = 6_755_399_441_055_744.0;
     const FLUSH_BELOW: f64 = -708.0;
-    let clamped = if x < FLUSH_BELOW { FLUSH_BELOW } else { x };
-    let shifted = clamped * LOG2_E + ROUND;
-    let k = shifted - ROUND;
-    let r = (clamped - k * LN2_HI) - k * LN2_LO; // |r| <= ln(2) / 2
     // Near-minimax (Chebyshev) polynomial of degree 11 on |r| <= ln(2) / 2: error 3e-18.
-    let mut p = 2.511_003_760_596_377_8e-8;
-    for coefficient in [
+    const LEADING: f64 = 2.511_003_760_596_377_8e-8;
+    const COEFFICIENTS: [f64; 11] = [
         2.763_263_963_904_103e-7,
         2.755_724_091_857_897e-6,
         2.480_148_548_232_849e-5,
@@ -265,12 +368,36 @@ pub(super) fn exp_non_positive(x: f64) -> f64 {
         5.000_000_000_000_018e-1,
         1.0,
         1.0,
-    ] {
-        p = p * r + coefficient;
+    ];
+    let mut shifted = [0.0; L];
+    let mut r = [0.0; L];
+    for l in 0..L {
+        let clamped = if x[l] < FLUSH_BELOW {
+            FLUSH_BELOW
+        } else {
+            x[l]
+        };
+        shifted[l] = clamped * LOG2_E + ROUND;
+        let k = shifted[l] - ROUND;
+        r[l] = (clamped - k * LN2_HI) - k * LN2_LO; // |r| <= ln(2) / 2
     }
-    // 2^k from the integer in the low bits of `shifted`; k is in [-1022, 0] here.
-    let scale = f64::from_bits(shifted.to_bits().wrapping_add(1023) << 52);
-    if x < FLUSH_BELOW { 0.0 } else { p * scale }
+    let mut p = [LEADING; L];
+    for coefficient in COEFFICIENTS {
+        for l in 0..L {
+            p[l] = p[l] * r[l] + coefficient;
+        }
+    }
+    let mut out = [0.0; L];
+    for l in 0..L {
+        // 2^k from the integer in the low bits of `shifted`; k is in [-1022, 0] here.
+        let scale = f64::from_bits(shifted[l].to_bits().wrapping_add(1023) << 52);
+        out[l] = if x[l] < FLUSH_BELOW {
+            0.0
+        } else {
+            p[l] * scale
+        };
+    }
+    out
 }
 
 #[cfg(test)]

@@ -1,8 +1,8 @@
 //! The buffers of a fit and the E- and M-steps that work on them.
 
 use super::kernels::{
-    center_columns, exp_non_positive, log_probs_any, log_probs_fixed, moments_any, moments_fixed,
-    sum,
+    Isa, center_columns, exp_shift_accumulate, log_probs_any, log_probs_fixed, moments_any,
+    moments_fixed, sum,
 };
 use crate::kmeans::KMeans;
 use crate::{GmmError, linalg};
@@ -60,11 +60,18 @@ pub(crate) struct Workspace {
     /// not positive definite.
     pub(super) pooled: Option<(Vec<f64>, Vec<f64>, f64)>,
     pub(super) pooled_sample_ll: Vec<f64>,
+    /// The build of the E- and M-steps that runs (identical results whichever it is).
+    pub(super) isa: Isa,
 }
 
 impl Workspace {
     pub(crate) fn new(n: usize, d: usize, k: usize) -> Self {
-        let mut ws = Workspace::default();
+        let isa = Isa::detect();
+        let mut ws = Workspace {
+            isa,
+            ..Workspace::default()
+        };
+        ws.kmeans.isa = isa;
         ws.reset(n, d, k);
         ws
     }
@@ -154,6 +161,23 @@ impl Workspace {
     /// loop is an elementwise map over the samples that the compiler vectorises; the
     /// cross-component log-sum-exp is vectorised the same way.
     pub(super) fn e_step(&mut self) -> f64 {
+        match self.isa {
+            Isa::Portable => self.e_step_body(),
+            // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2 and FMA.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.e_step_avx2() },
+        }
+    }
+
+    /// [`Workspace::e_step`] compiled with AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn e_step_avx2(&mut self) -> f64 {
+        self.e_step_body()
+    }
+
+    #[inline(always)]
+    fn e_step_body(&mut self) -> f64 {
         let (n, d, k) = (self.n, self.d, self.k);
         let dd = d * d;
         for c in 0..k {
@@ -199,16 +223,7 @@ impl Workspace {
         let row_sum = &mut self.row_sum[..n];
         row_sum.fill(0.0);
         for c in 0..k {
-            let values = &mut self.resp[c * n..(c + 1) * n];
-            for ((v, s), m) in values
-                .iter_mut()
-                .zip(row_sum.iter_mut())
-                .zip(row_max.iter())
-            {
-                let e = exp_non_positive(*v - m);
-                *v = e;
-                *s += e;
-            }
+            exp_shift_accumulate(&mut self.resp[c * n..(c + 1) * n], row_max, row_sum);
         }
         let mut total = 0.0;
         for ((ll, s), m) in self
@@ -232,6 +247,33 @@ impl Workspace {
 
     /// M-step from the responsibilities in `resp`; collapsed components are re-seeded.
     pub(super) fn m_step(
+        &mut self,
+        data: &[f64],
+        reg_covar: f64,
+        reseeded: &mut Vec<usize>,
+    ) -> Result<(), GmmError> {
+        match self.isa {
+            Isa::Portable => self.m_step_body(data, reg_covar, reseeded),
+            // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2 and FMA.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { self.m_step_avx2(data, reg_covar, reseeded) },
+        }
+    }
+
+    /// [`Workspace::m_step`] compiled with AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn m_step_avx2(
+        &mut self,
+        data: &[f64],
+        reg_covar: f64,
+        reseeded: &mut Vec<usize>,
+    ) -> Result<(), GmmError> {
+        self.m_step_body(data, reg_covar, reseeded)
+    }
+
+    #[inline(always)]
+    fn m_step_body(
         &mut self,
         data: &[f64],
         reg_covar: f64,
@@ -344,4 +386,173 @@ impl Workspace {
 fn log_normaliser(factor: &[f64], d: usize) -> f64 {
     let log_two_pi = (2.0 * std::f64::consts::PI).ln();
     -0.5 * (d as f64 * log_two_pi + linalg::log_det_from_cholesky(factor, d))
+}
+
+#[cfg(test)]
+mod tests {
+    //! The AVX2 build of the E- and M-steps and of k-means against the portable one: equal
+    //! bit for bit (they perform the same operations in the same order), on random data with
+    //! zeros, ties, far-away samples and magnitudes from `1e-150` to `1e150`.
+
+    use proptest::prelude::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::EmConfig;
+    use crate::em::Scaling;
+    use crate::em::driver::Prepared;
+
+    /// Both builds when this CPU has AVX2 (otherwise the portable one twice: the test then
+    /// only checks determinism).
+    fn isas() -> [Isa; 2] {
+        [Isa::Portable, Isa::detect()]
+    }
+
+    fn workspace(isa: Isa, n: usize, d: usize, k: usize) -> Workspace {
+        let mut ws = Workspace::new(n, d, k);
+        ws.isa = isa;
+        ws.kmeans.isa = isa;
+        ws
+    }
+
+    /// Bits of every value; all NaNs alike (none is expected, but a NaN's payload is not a
+    /// result).
+    fn bits(values: &[f64]) -> Vec<u64> {
+        values
+            .iter()
+            .map(|v| if v.is_nan() { u64::MAX } else { v.to_bits() })
+            .collect()
+    }
+
+    /// A sample value: exact zeros, a few repeated values (ties), or a random one; times a
+    /// scale from tiny to huge.
+    fn value() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            1 => Just(0.0),
+            1 => Just(-0.0),
+            2 => prop::sample::select(vec![1.0, -1.0, 0.5, 3.0]),
+            6 => -10.0..10.0f64,
+        ]
+    }
+
+    fn scale() -> impl Strategy<Value = f64> {
+        prop_oneof![Just(1.0), (-150i32..=150).prop_map(|e| 10f64.powi(e))]
+    }
+
+    /// `(d, k, data)`: d in 1..=8 (the fixed kernels and the general one), n in k..=70 (whole
+    /// SIMD blocks and leftovers), data scaled, some samples pushed far away.
+    fn case() -> impl Strategy<Value = (usize, usize, Vec<f64>)> {
+        (1usize..=8, 1usize..=6, 0usize..=64, scale(), scale()).prop_flat_map(
+            |(d, k, extra, s, far)| {
+                let n = k + extra;
+                (
+                    Just(d),
+                    Just(k),
+                    prop::collection::vec(value(), n * d),
+                    prop::collection::vec(prop::bool::weighted(0.1), n),
+                )
+                    .prop_map(move |(d, k, mut data, outliers)| {
+                        for (row, &out) in data.chunks_exact_mut(d).zip(&outliers) {
+                            for v in row.iter_mut() {
+                                *v *= if out { s * far } else { s };
+                            }
+                        }
+                        (d, k, data)
+                    })
+            },
+        )
+    }
+
+    /// Loads `data` and parameters drawn from `seed` (some weights zero, covariances from
+    /// near-singular to wide) into a workspace.
+    fn with_parameters(isa: Isa, d: usize, k: usize, data: &[f64], seed: u64) -> Workspace {
+        use rand::Rng;
+        let n = data.len() / d;
+        let mut ws = workspace(isa, n, d, k);
+        ws.load_columns(data);
+        let _ = ws.compute_pooled(data, 1e-6);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for c in 0..k {
+            ws.weights[c] = if rng.random_bool(0.2) {
+                0.0
+            } else {
+                rng.random_range(0.01..1.0)
+            };
+            let centre = rng.random_range(0..n);
+            for j in 0..d {
+                ws.means[c * d + j] = data[centre * d + j] + rng.random_range(-1.0..1.0);
+            }
+            let spread = 10f64.powi(rng.random_range(-4..=4));
+            for i in 0..d {
+                for j in 0..d {
+                    ws.precision_cholesky[c * d * d + i * d + j] = match i.cmp(&j) {
+                        std::cmp::Ordering::Less => 0.0,
+                        std::cmp::Ordering::Equal => spread * rng.random_range(0.5..2.0),
+                        std::cmp::Ordering::Greater => spread * rng.random_range(-1.0..1.0),
+                    };
+                }
+            }
+            ws.log_normalisers[c] = rng.random_range(-50.0..50.0);
+        }
+        ws
+    }
+
+    proptest! {
+        #![proptest_config(cgmr_testkit::config(64))]
+
+        #[test]
+        fn e_and_m_steps_agree_bit_for_bit((d, k, data) in case(), seed in any::<u64>()) {
+            let [a, b] = isas().map(|isa| with_parameters(isa, d, k, &data, seed));
+            let (mut a, mut b) = (a, b);
+            let (la, lb) = (a.e_step(), b.e_step());
+            prop_assert_eq!(bits(&[la]), bits(&[lb]));
+            prop_assert_eq!(bits(&a.resp), bits(&b.resp));
+            prop_assert_eq!(bits(&a.sample_ll), bits(&b.sample_ll));
+            if !la.is_finite() {
+                return Ok(());
+            }
+            let (mut ra, mut rb) = (Vec::new(), Vec::new());
+            let (ma, mb) = (a.m_step(&data, 1e-6, &mut ra), b.m_step(&data, 1e-6, &mut rb));
+            prop_assert_eq!(format!("{ma:?}"), format!("{mb:?}"));
+            prop_assert_eq!(ra, rb);
+            for (x, y) in [
+                (&a.weights, &b.weights),
+                (&a.means, &b.means),
+                (&a.covariances, &b.covariances),
+                (&a.precision_cholesky, &b.precision_cholesky),
+                (&a.log_normalisers, &b.log_normalisers),
+            ] {
+                prop_assert_eq!(bits(x), bits(y));
+            }
+        }
+
+        #[test]
+        fn kmeans_agrees_bit_for_bit((d, k, data) in case(), seed in any::<u64>()) {
+            let n = data.len() / d;
+            let labels = isas().map(|isa| {
+                let mut ws = workspace(isa, n, d, k);
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                ws.kmeans.cluster(&data, d, k, &mut rng, &mut ws.labels);
+                ws.labels
+            });
+            prop_assert_eq!(&labels[0], &labels[1]);
+        }
+
+        #[test]
+        fn fits_agree_bit_for_bit((d, k, data) in case(), seed in 0u64..4, standardise: bool) {
+            let config = EmConfig::builder(k)
+                .seed(seed)
+                .scaling(if standardise { Scaling::PerDimension } else { Scaling::None })
+                .build()
+                .unwrap();
+            let fits = isas().map(|isa| {
+                let prepared = Prepared::new(config.scaling(), d, &data)?;
+                let n = data.len() / d;
+                config.fit_prepared(&prepared, &mut workspace(isa, n, d, k))
+            });
+            // `{:?}` prints every f64 exactly (shortest round trip, sign of zero included).
+            prop_assert_eq!(format!("{:?}", fits[0]), format!("{:?}", fits[1]));
+        }
+    }
 }
