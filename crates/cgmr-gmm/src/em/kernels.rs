@@ -324,7 +324,13 @@ pub(super) fn exp_shift_accumulate(values: &mut [f64], shift: &[f64], sums: &mut
     for base in (0..whole).step_by(EXP_BLOCK) {
         let v = &mut values[base..base + EXP_BLOCK];
         let m = &shift[base..base + EXP_BLOCK];
-        let e = exp_non_positive_lanes::<EXP_BLOCK>(std::array::from_fn(|l| v[l] - m[l]));
+        // A plain loop, not `array::from_fn`: that may stay an out-of-line call, compiled
+        // for the baseline target only.
+        let mut x = [0.0; EXP_BLOCK];
+        for ((x, v), m) in x.iter_mut().zip(v.iter()).zip(m) {
+            *x = v - m;
+        }
+        let e = exp_non_positive_lanes::<EXP_BLOCK>(x);
         v.copy_from_slice(&e);
         for (s, e) in sums[base..base + EXP_BLOCK].iter_mut().zip(e) {
             *s += e;
