@@ -23,6 +23,10 @@ enum Task {
     /// Our EM + BIC sweep against scikit-learn's on the LASA motions, interleaved motion by
     /// motion (installs scikit-learn into target/peer-venv when needed).
     PeerGmm(peer_gmm::Args),
+    /// Every peer in one run and one table: the BIC sweep against scikit-learn and
+    /// linfa-clustering, GMR prediction against the `gmr` package and NumPy (installs the
+    /// Python peers into target/peer-venv and builds xtask/peers/linfa when needed).
+    Peers(peer_gmm::peers::Args),
     /// The LASA benchmark of docs/benchmark.md: table, JSON and figures in --out.
     BenchLasa(bench_lasa::BenchLasaArgs),
     /// Download the LASA dataset into datasets/lasa/ (or import it with --from DIR|ZIP).
@@ -33,6 +37,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Task::PeerGmm(args) => peer_gmm::run(args).map_err(|e| e.to_string()),
+        Task::Peers(args) => peer_gmm::peers::run(args).map_err(|e| e.to_string()),
         Task::BenchLasa(args) => bench_lasa::run(args).map_err(|e| e.to_string()),
         Task::FetchLasa(args) => fetch_lasa::run(args).map_err(|e| e.to_string()),
     };

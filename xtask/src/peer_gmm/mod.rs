@@ -6,13 +6,19 @@
 //! `GaussianMixture` settings (full covariances, tol 1e-3, reg_covar 1e-6, max_iter 100,
 //! k-means initialisation, the same `n_init`); ours runs on one thread, scikit-learn's
 //! thread pools are limited to `--sklearn-threads`. scikit-learn runs in
-//! `xtask/peer/sklearn_bic.py`, started once as a line server (`python.rs`), from a virtual
-//! environment the command makes when needed. Per motion the sides alternate which goes
+//! `xtask/peer/peer_server.py`, started once as a line server (`python.rs`, `protocol.rs`),
+//! from a virtual environment the command makes when needed. Per motion the sides alternate which goes
 //! first over the repeats, so a change in the machine's load hits both; each sweep's wall
 //! and process CPU time is recorded (`timing.rs`). A Markdown table compares chosen K,
 //! mean log-likelihood, and the times with their spread over the repeats.
 
+mod gmr_peer;
+mod linfa;
+mod machine;
+pub mod peers;
+mod protocol;
 mod python;
+mod report;
 mod timing;
 
 use std::path::{Path, PathBuf};
@@ -21,7 +27,8 @@ use cgmr_gmm::{Criterion, EmConfig, select_components};
 use serde::{Deserialize, Serialize};
 
 use crate::lasa_dir::{self, LasaDirError};
-use python::SklearnServer;
+use protocol::ProtocolError;
+use python::PythonServer;
 use timing::{Sample, Spread, timed};
 
 /// Settings of `cargo xtask peer-gmm`.
@@ -91,13 +98,35 @@ pub enum PeerError {
         /// Why.
         source: cgmr_gmm::GmmError,
     },
-    /// scikit-learn is missing.
-    #[error("scikit-learn is not importable by {python} ({hint})")]
-    NoSklearn {
+    /// A Python package is missing.
+    #[error("{package} is not importable by {python} ({hint})")]
+    NoPython {
         /// The interpreter tried.
         python: String,
+        /// The package (its pip name).
+        package: &'static str,
         /// What to do.
         hint: &'static str,
+    },
+    /// A peer server failed or answered badly.
+    #[error(transparent)]
+    Peer(#[from] ProtocolError),
+    /// The linfa peer could not be built.
+    #[error("linfa peer: {what}")]
+    Linfa {
+        /// What happened.
+        what: String,
+    },
+    /// Our GMR failed.
+    #[error("our GMR failed: {0}")]
+    Gmr(cgmr_gmm::GmmError),
+    /// The report could not be written.
+    #[error("cannot write {path}: {message}")]
+    Write {
+        /// The file.
+        path: String,
+        /// Why.
+        message: String,
     },
     /// The Python side failed otherwise.
     #[error("{what}")]
@@ -109,45 +138,104 @@ pub enum PeerError {
 
 /// The sweep settings both sides use, sent with every request.
 #[derive(Debug, Clone, Serialize)]
-struct Settings {
-    k_min: usize,
-    k_max: usize,
-    tol: f64,
-    reg_covar: f64,
-    max_iter: usize,
-    n_init: usize,
+pub(super) struct Settings {
+    pub(super) k_min: usize,
+    pub(super) k_max: usize,
+    pub(super) tol: f64,
+    pub(super) reg_covar: f64,
+    pub(super) max_iter: usize,
+    pub(super) n_init: usize,
+}
+
+impl Settings {
+    /// scikit-learn's `GaussianMixture` defaults, `K = 1..=k_max`.
+    pub(super) fn sklearn(k_max: usize, n_init: usize) -> Self {
+        Settings {
+            k_min: 1,
+            k_max,
+            tol: 1e-3,
+            reg_covar: 1e-6,
+            max_iter: 100,
+            n_init,
+        }
+    }
 }
 
 #[derive(Serialize)]
-struct SweepRequest<'a> {
-    op: &'static str,
-    rows: &'a [[f64; 4]],
-    seed: u64,
-    settings: &'a Settings,
+pub(super) struct SweepRequest<'a> {
+    pub(super) op: &'static str,
+    pub(super) rows: &'a [[f64; 4]],
+    pub(super) seed: u64,
+    pub(super) settings: &'a Settings,
 }
 
 #[derive(Serialize)]
-struct VersionsRequest {
-    op: &'static str,
+pub(super) struct VersionsRequest {
+    pub(super) op: &'static str,
 }
 
 #[derive(Deserialize)]
 struct Versions {
     python: String,
-    sklearn: String,
+    sklearn: Option<String>,
     numpy: String,
 }
 
-/// One sweep's results, either side.
-#[derive(Debug, Clone, Deserialize)]
-struct Sweep {
+/// One sweep's results, ours or scikit-learn's.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+pub(super) struct Sweep {
     #[serde(default)]
-    wall_s: f64,
+    pub(super) wall_s: f64,
     #[serde(default)]
-    cpu_s: f64,
-    mean_log_likelihood: Vec<f64>,
-    iterations: Vec<usize>,
-    chosen_k: usize,
+    pub(super) cpu_s: f64,
+    pub(super) mean_log_likelihood: Vec<f64>,
+    pub(super) iterations: Vec<usize>,
+    pub(super) chosen_k: usize,
+}
+
+/// Our sweep on `rows` with scikit-learn's semantics (no standardisation, `reg_covar` in
+/// data units), timed, on this thread.
+pub(super) fn our_sweep(
+    name: &str,
+    rows: &[[f64; 4]],
+    seed: u64,
+    settings: &Settings,
+) -> Result<Sweep, PeerError> {
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    let fit_error = |source| PeerError::Fit {
+        name: name.to_owned(),
+        source,
+    };
+    let config = EmConfig::builder(1)
+        .scaling(cgmr_gmm::Scaling::None)
+        .tol(settings.tol)
+        .reg_covar(settings.reg_covar)
+        .max_iter(settings.max_iter)
+        .n_init(settings.n_init)
+        .seed(seed)
+        .build()
+        .map_err(fit_error)?;
+    let (selection, sample) = timed(|| {
+        select_components(
+            settings.k_min..=settings.k_max,
+            &config,
+            4,
+            &flat,
+            Criterion::Bic,
+        )
+    });
+    let selection = selection.map_err(fit_error)?;
+    Ok(Sweep {
+        wall_s: sample.wall_s,
+        cpu_s: sample.cpu_s,
+        mean_log_likelihood: selection
+            .scores
+            .iter()
+            .map(|s| s.mean_log_likelihood)
+            .collect(),
+        iterations: selection.scores.iter().map(|s| s.iterations).collect(),
+        chosen_k: selection.best_n_components,
+    })
 }
 
 /// One side of one motion: the timed sweeps at the first seed and one sweep per seed.
@@ -208,17 +296,14 @@ pub fn run(args: &Args) -> Result<(), PeerError> {
     let seeds: Vec<u64> = (0..args.seeds as u64)
         .map(|i| args.seed.wrapping_add(i))
         .collect();
-    let settings = Settings {
-        k_min: 1,
-        k_max: args.k_max,
-        tol: 1e-3,
-        reg_covar: 1e-6,
-        max_iter: 100,
-        n_init: args.n_init,
-    };
+    let settings = Settings::sklearn(args.k_max, args.n_init);
 
-    let python = python::interpreter(args.python.as_deref(), !args.no_install)?;
-    let mut server = SklearnServer::start(&python, args.sklearn_threads)?;
+    let python = python::interpreter(
+        args.python.as_deref(),
+        !args.no_install,
+        &[python::NUMPY, python::SKLEARN],
+    )?;
+    let mut server = PythonServer::start(&python, args.sklearn_threads)?;
     let versions: Versions = server.request(&VersionsRequest { op: "versions" })?;
     let load_before = load_average();
 
@@ -252,46 +337,9 @@ fn compare_motion(
     seeds: &[u64],
     settings: &Settings,
     args: &Args,
-    server: &mut SklearnServer,
+    server: &mut PythonServer,
 ) -> Result<MotionResult, PeerError> {
-    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
-    let fit_error = |source| PeerError::Fit {
-        name: name.to_owned(),
-        source,
-    };
-    let ours_at = |seed: u64| -> Result<Sweep, PeerError> {
-        // scikit-learn's exact semantics: no standardisation, reg_covar in data units.
-        let config = EmConfig::builder(1)
-            .scaling(cgmr_gmm::Scaling::None)
-            .tol(settings.tol)
-            .reg_covar(settings.reg_covar)
-            .max_iter(settings.max_iter)
-            .n_init(settings.n_init)
-            .seed(seed)
-            .build()
-            .map_err(fit_error)?;
-        let (selection, sample) = timed(|| {
-            select_components(
-                settings.k_min..=settings.k_max,
-                &config,
-                4,
-                &flat,
-                Criterion::Bic,
-            )
-        });
-        let selection = selection.map_err(fit_error)?;
-        Ok(Sweep {
-            wall_s: sample.wall_s,
-            cpu_s: sample.cpu_s,
-            mean_log_likelihood: selection
-                .scores
-                .iter()
-                .map(|s| s.mean_log_likelihood)
-                .collect(),
-            iterations: selection.scores.iter().map(|s| s.iterations).collect(),
-            chosen_k: selection.best_n_components,
-        })
-    };
+    let ours_at = |seed: u64| our_sweep(name, rows, seed, settings);
     let mut theirs_at = |seed: u64| -> Result<Sweep, PeerError> {
         server.request(&SweepRequest {
             op: "sweep",
@@ -344,7 +392,7 @@ fn compare_motion(
 }
 
 /// The first 3 demonstrations, every 10th sample, as rows `[x1, x2, v1, v2]`.
-fn load_rows(dir: &Path, name: &str) -> Result<Vec<[f64; 4]>, PeerError> {
+pub(super) fn load_rows(dir: &Path, name: &str) -> Result<Vec<[f64; 4]>, PeerError> {
     let data_error = |source| PeerError::Data {
         name: name.to_string(),
         source,
@@ -370,7 +418,7 @@ fn load_rows(dir: &Path, name: &str) -> Result<Vec<[f64; 4]>, PeerError> {
 }
 
 /// The 1-minute load average (Linux), to say how busy the machine was.
-fn load_average() -> Option<f64> {
+pub(super) fn load_average() -> Option<f64> {
     std::fs::read_to_string("/proc/loadavg")
         .ok()?
         .split_whitespace()
@@ -422,7 +470,7 @@ fn print_report(args: &Args, header: &Header, results: &[MotionResult]) {
         args.repeats,
         args.sklearn_threads,
         v.python,
-        v.sklearn,
+        v.sklearn.as_deref().unwrap_or("?"),
         v.numpy,
         header.cores,
         load(header.load.0),

@@ -3,7 +3,7 @@
 use std::time::Instant;
 
 /// The wall-clock and process CPU seconds of one timed call.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub(super) struct Sample {
     pub(super) wall_s: f64,
     pub(super) cpu_s: f64,
@@ -38,7 +38,7 @@ fn process_cpu_seconds() -> f64 {
 }
 
 /// Median, minimum and maximum of some samples of one quantity.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub(super) struct Spread {
     pub(super) median: f64,
     pub(super) min: f64,
