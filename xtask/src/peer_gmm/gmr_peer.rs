@@ -100,7 +100,11 @@ impl ModelRequest {
     pub(super) fn of(gmr: &Gmr) -> Self {
         let mixture = gmr.mixture();
         let d = mixture.dim();
-        let means = mixture.means().chunks_exact(d).map(<[f64]>::to_vec).collect();
+        let means = mixture
+            .means()
+            .chunks_exact(d)
+            .map(<[f64]>::to_vec)
+            .collect();
         let covariances = mixture
             .covariances()
             .chunks_exact(d * d)
@@ -217,7 +221,10 @@ mod tests {
         assert_eq!(same.max_abs, 0.0);
         assert!(same.holds());
         let close = agreement(&ours, &[vec![1.0, -2.0], vec![0.5, 4.0 + 4e-10]], 2).unwrap();
-        assert!((close.relative - 1e-10).abs() < 1e-15 && close.holds(), "{close:?}");
+        assert!(
+            (close.relative - 1e-10).abs() < 1e-15 && close.holds(),
+            "{close:?}"
+        );
         let far = agreement(&ours, &[vec![1.0, -2.0 + 1e-6], vec![0.5, 4.0]], 2).unwrap();
         assert!(!far.holds());
         let nan = agreement(&ours, &[vec![f64::NAN, -2.0], vec![0.5, 4.0]], 2).unwrap();
@@ -255,5 +262,80 @@ mod tests {
         assert_eq!(request.covariances[0].len(), 4);
         assert_eq!(request.covariances[0][0][2], 0.2);
         assert_eq!(request.input_dim, 2);
+    }
+}
+
+#[cfg(test)]
+mod python_tests {
+    use super::*;
+    use crate::lasa_dir::workspace_root;
+    use crate::peer_gmm::python::PythonServer;
+
+    /// The NumPy GMR of `peer_server.py` against ours, when the virtual environment that
+    /// `cargo xtask peers` makes is there (the test installs nothing).
+    #[test]
+    fn numpy_gmr_agrees_with_ours() {
+        let python = workspace_root().join("target/peer-venv/bin/python3");
+        let has_numpy = python.exists()
+            && std::process::Command::new(&python)
+                .args(["-c", "import numpy"])
+                .status()
+                .is_ok_and(|s| s.success());
+        if !has_numpy {
+            eprintln!(
+                "skipped: no NumPy in {}; `cargo xtask peers` makes it",
+                python.display()
+            );
+            return;
+        }
+        let mixture = cgmr_gmm::GaussianMixture::new(
+            4,
+            vec![0.3, 0.7],
+            vec![0.0, 0.0, 1.0, -1.0, 3.0, 1.0, -2.0, 0.5],
+            [
+                [
+                    1.0, 0.3, 0.2, 0.0, 0.3, 2.0, 0.1, 0.4, 0.2, 0.1, 1.0, 0.0, 0.0, 0.4, 0.0, 1.0,
+                ],
+                [
+                    0.5, 0.0, 0.1, 0.1, 0.0, 0.5, 0.0, 0.2, 0.1, 0.0, 1.0, 0.3, 0.1, 0.2, 0.3, 1.0,
+                ],
+            ]
+            .concat(),
+        )
+        .unwrap();
+        let gmr = mixture.regression(2).unwrap();
+        let x: Vec<f64> = (0..200).map(|i| (i as f64 * 0.37).sin() * 4.0).collect();
+        let mut ours = vec![0.0; x.len()];
+        our_batch(&gmr, &x, &mut ours).unwrap();
+        let mut server = PythonServer::start(&python, 1).unwrap();
+        server.request::<Ack>(&ModelRequest::of(&gmr)).unwrap();
+        server
+            .request::<Ack>(&PointsRequest {
+                op: "gmr_points",
+                x: x.chunks_exact(2).collect(),
+            })
+            .unwrap();
+        for mode in ["batch", "single"] {
+            let reply: PredictReply = server
+                .request(&PredictRequest {
+                    op: "predict",
+                    implementation: "numpy",
+                    mode,
+                    count: 100,
+                    return_outputs: true,
+                })
+                .unwrap();
+            let a = agreement(&ours, &reply.y.unwrap(), 2).unwrap();
+            assert!(a.holds(), "{mode}: {a:?}");
+        }
+        // An unknown implementation is a one-line error from the server.
+        let bad = server.request::<PredictReply>(&PredictRequest {
+            op: "predict",
+            implementation: "nope",
+            mode: "batch",
+            count: 1,
+            return_outputs: false,
+        });
+        assert!(bad.is_err());
     }
 }

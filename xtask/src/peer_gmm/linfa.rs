@@ -109,3 +109,52 @@ impl LinfaServer {
         Ok(reply)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::peer_gmm::protocol::ProtocolError;
+
+    /// Talks to the built peer when it is there (`cargo xtask peers` builds it); the test
+    /// does not build it itself.
+    #[test]
+    fn the_built_peer_answers_and_reports_failures() {
+        let binary = workspace_root()
+            .join(TARGET_DIR)
+            .join("release")
+            .join("cgmr-peer-linfa");
+        if !binary.exists() {
+            eprintln!(
+                "skipped: the linfa peer is not built ({}); `cargo xtask peers` builds it",
+                binary.display()
+            );
+            return;
+        }
+        let server = LineServer::spawn("linfa peer", &mut Command::new(&binary)).unwrap();
+        let mut linfa = LinfaServer { server };
+        assert!(!linfa.versions().unwrap().linfa_clustering.is_empty());
+        // Two well-separated blobs: every K of 1..=3 fits.
+        let rows: Vec<[f64; 4]> = (0..60)
+            .map(|i| {
+                let t = i as f64 * 0.1;
+                let c = if i % 2 == 0 { 0.0 } else { 10.0 };
+                [c + t.sin(), c + t.cos(), (2.0 * t).sin(), (3.0 * t).cos()]
+            })
+            .collect();
+        let settings = Settings::sklearn(3, 1);
+        let sweep = linfa.sweep(&rows, 0, &settings).unwrap();
+        assert_eq!(sweep.mean_log_likelihood.len(), 3);
+        assert!(sweep.failures.is_empty(), "{:?}", sweep.failures);
+        // Scaled far out of exp's range, the fits fail per K instead of crashing.
+        let huge: Vec<[f64; 4]> = rows.iter().map(|r| r.map(|v| v * 1e100)).collect();
+        let sweep = linfa.sweep(&huge, 0, &settings).unwrap();
+        assert_eq!(sweep.failures.len(), 3, "{:?}", sweep.mean_log_likelihood);
+        assert!(sweep.mean_log_likelihood.iter().all(Option::is_none));
+        // A bad request is a one-line error, and the server goes on.
+        let bad = linfa
+            .server
+            .request::<LinfaSweep>(&VersionsRequest { op: "nonsense" });
+        assert!(matches!(bad, Err(ProtocolError::Remote { .. })), "{bad:?}");
+        assert!(linfa.versions().is_ok());
+    }
+}

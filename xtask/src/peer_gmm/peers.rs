@@ -16,7 +16,9 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use super::gmr_peer::{self, Ack, Agreement, ModelRequest, PointsRequest, PredictReply, PredictRequest};
+use super::gmr_peer::{
+    self, Ack, Agreement, ModelRequest, PointsRequest, PredictReply, PredictRequest,
+};
 use super::linfa::{LinfaServer, LinfaSweep};
 use super::machine::Machine;
 use super::python::{self, PythonServer};
@@ -240,6 +242,27 @@ pub fn run(args: &Args) -> Result<(), PeerError> {
             sweeps.push(motion);
         }
     }
+    let mut probes = Vec::new();
+    if let (Some(first), Peer::Up(_)) = (settings.motions.first(), &linfa) {
+        let rows = load_rows(&dir, first)?;
+        for scale in PROBE_SCALES {
+            let scaled: Vec<[f64; 4]> = rows.iter().map(|r| r.map(|v| v * scale)).collect();
+            let sweep_settings = Settings::sklearn(settings.k_max, 1);
+            let ours = our_sweep(first, &scaled, settings.seed, &sweep_settings)
+                .map_err(|e| e.to_string());
+            let Some(theirs) = linfa.call("linfa", |l| {
+                l.sweep(&scaled, settings.seed, &sweep_settings)
+            }) else {
+                break;
+            };
+            probes.push(ScaleProbe {
+                motion: first.clone(),
+                scale,
+                ours,
+                linfa: theirs,
+            });
+        }
+    }
     let gmr = if args.no_gmr {
         None
     } else {
@@ -254,6 +277,7 @@ pub fn run(args: &Args) -> Result<(), PeerError> {
         sklearn_down: py.down_reason().map(str::to_owned),
         linfa_down: linfa.down_reason().map(str::to_owned),
         gmr,
+        probes,
     };
     let markdown = report::render(&report);
     println!("{markdown}");
@@ -324,6 +348,20 @@ fn check_sweep_shape(sweep: &Sweep, settings: &Settings) -> Result<(), PeerError
     Ok(())
 }
 
+/// The data scales of the linfa probe: the log-densities shift by `-d ln s`, so past about
+/// `s = 1e80` (d = 4) every density underflows outside log space.
+const PROBE_SCALES: [f64; 3] = [1e70, 1e75, 1e80];
+
+/// One sweep of ours and linfa's on the first motion's rows times `scale`: where linfa's
+/// densities, computed outside log space, underflow while ours (in log space) do not.
+#[derive(Debug, Clone, Serialize)]
+pub(super) struct ScaleProbe {
+    pub(super) motion: String,
+    pub(super) scale: f64,
+    pub(super) ours: Result<Sweep, String>,
+    pub(super) linfa: LinfaSweep,
+}
+
 /// Timings of one GMR side: per repeat, one batch and one loop of single calls.
 #[derive(Debug, Clone, Default, Serialize)]
 pub(super) struct GmrSide {
@@ -384,14 +422,14 @@ fn gmr_comparison(
     };
     ours.single_agreement = gmr_peer::agreement(
         &single_reference,
-        &reference.chunks_exact(o).map(<[f64]>::to_vec).collect::<Vec<_>>(),
+        &reference
+            .chunks_exact(o)
+            .map(<[f64]>::to_vec)
+            .collect::<Vec<_>>(),
         o,
     )
     .ok();
-    let mut peers = [
-        ("gmr", GmrSide::default()),
-        ("numpy", GmrSide::default()),
-    ];
+    let mut peers = [("gmr", GmrSide::default()), ("numpy", GmrSide::default())];
     if loaded.is_none() {
         for (_, side) in &mut peers {
             side.down = Some(py.down_reason().unwrap_or("unavailable").to_owned());
@@ -417,13 +455,13 @@ fn gmr_comparison(
                 }
                 let first = repeat == 0;
                 let reply = py.call(implementation, |s| {
-                    Ok(s.request::<PredictReply>(&PredictRequest {
+                    s.request::<PredictReply>(&PredictRequest {
                         op: "predict",
                         implementation,
                         mode,
                         count,
                         return_outputs: first,
-                    })?)
+                    })
                 });
                 let Some(reply) = reply else {
                     peer.down = Some(py.down_reason().unwrap_or("failed").to_owned());

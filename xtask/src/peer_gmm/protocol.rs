@@ -70,10 +70,7 @@ pub(super) enum Line {
 
 /// Reads one line of at most `limit` bytes (newline excluded). A final line without a
 /// newline counts as complete.
-pub(super) fn read_bounded_line(
-    reader: &mut impl BufRead,
-    limit: usize,
-) -> std::io::Result<Line> {
+pub(super) fn read_bounded_line(reader: &mut impl BufRead, limit: usize) -> std::io::Result<Line> {
     let mut buf = Vec::new();
     let n = Read::take(&mut *reader, limit as u64 + 1).read_until(b'\n', &mut buf)?;
     if n == 0 {
@@ -91,7 +88,10 @@ pub(super) fn read_bounded_line(
 
 /// Decodes one reply line: an `{"error": ...}` object becomes [`ProtocolError::Remote`],
 /// anything else must deserialise into `R`.
-pub(super) fn parse_reply<R: DeserializeOwned>(peer: &str, line: &[u8]) -> Result<R, ProtocolError> {
+pub(super) fn parse_reply<R: DeserializeOwned>(
+    peer: &str,
+    line: &[u8],
+) -> Result<R, ProtocolError> {
     let unreadable = |e: serde_json::Error| ProtocolError::Unreadable {
         peer: peer.to_owned(),
         message: one_line(&e.to_string()),
@@ -219,14 +219,23 @@ mod tests {
     #[test]
     fn bounded_lines() {
         let mut r = Cursor::new(b"abc\ndefgh\nxy".to_vec());
-        assert_eq!(read_bounded_line(&mut r, 4).unwrap(), Line::Complete(b"abc".to_vec()));
+        assert_eq!(
+            read_bounded_line(&mut r, 4).unwrap(),
+            Line::Complete(b"abc".to_vec())
+        );
         assert_eq!(read_bounded_line(&mut r, 4).unwrap(), Line::TooLong);
         let mut r = Cursor::new(b"xy".to_vec());
-        assert_eq!(read_bounded_line(&mut r, 4).unwrap(), Line::Complete(b"xy".to_vec()));
+        assert_eq!(
+            read_bounded_line(&mut r, 4).unwrap(),
+            Line::Complete(b"xy".to_vec())
+        );
         assert_eq!(read_bounded_line(&mut r, 4).unwrap(), Line::Eof);
         // Exactly at the bound is fine.
         let mut r = Cursor::new(b"abcd\n".to_vec());
-        assert_eq!(read_bounded_line(&mut r, 4).unwrap(), Line::Complete(b"abcd".to_vec()));
+        assert_eq!(
+            read_bounded_line(&mut r, 4).unwrap(),
+            Line::Complete(b"abcd".to_vec())
+        );
     }
 
     #[derive(Debug, Deserialize, PartialEq)]
@@ -238,14 +247,26 @@ mod tests {
     #[test]
     fn replies_and_errors() {
         let ok: Reply = parse_reply("p", br#"{"wall_s": 0.5, "ll": [1.0, null]}"#).unwrap();
-        assert_eq!(ok, Reply { wall_s: 0.5, ll: vec![Some(1.0), None] });
+        assert_eq!(
+            ok,
+            Reply {
+                wall_s: 0.5,
+                ll: vec![Some(1.0), None]
+            }
+        );
         let remote = parse_reply::<Reply>("p", br#"{"error": "boom\nmore"}"#).unwrap_err();
         assert_eq!(
             remote,
-            ProtocolError::Remote { peer: "p".into(), message: "boom".into() }
+            ProtocolError::Remote {
+                peer: "p".into(),
+                message: "boom".into()
+            }
         );
         let missing = parse_reply::<Reply>("p", br#"{"wall_s": 1}"#).unwrap_err();
-        assert!(matches!(missing, ProtocolError::Unreadable { .. }), "{missing}");
+        assert!(
+            matches!(missing, ProtocolError::Unreadable { .. }),
+            "{missing}"
+        );
         let garbage = parse_reply::<Reply>("p", b"Traceback (most recent call").unwrap_err();
         assert!(matches!(garbage, ProtocolError::Unreadable { .. }));
         assert!(!garbage.to_string().contains('\n'));

@@ -11,7 +11,7 @@ use super::Sweep;
 use super::gmr_peer::{AGREEMENT, Agreement};
 use super::linfa::{LinfaSweep, LinfaVersions};
 use super::machine::Machine;
-use super::peers::{GmrComparison, GmrSide, PythonVersions, RunSettings};
+use super::peers::{GmrComparison, GmrSide, PythonVersions, RunSettings, ScaleProbe};
 use super::timing::{Sample, Spread};
 
 /// Both peers' versions, where they run.
@@ -80,6 +80,8 @@ pub(super) struct Report {
     /// Why linfa stopped or never ran.
     pub(super) linfa_down: Option<String>,
     pub(super) gmr: Option<GmrComparison>,
+    /// linfa on scaled data (empty when linfa is left out).
+    pub(super) probes: Vec<ScaleProbe>,
 }
 
 /// One row of the table: times in seconds.
@@ -120,6 +122,12 @@ fn median_of(spreads: &[Spread]) -> Spread {
     }
 }
 
+/// One motion's CPU and wall spreads, ours then the peer's, and the CPU and wall ratios.
+type PerMotion = (Spread, Spread, Spread, Spread, f64, f64);
+
+/// Per failure reason, the (motion, K) that failed.
+type FailuresByReason = BTreeMap<String, Vec<(String, usize)>>;
+
 /// A sweep row: per motion the spread over repeats and the ratio of the medians; the row
 /// gives the median over motions (of median, min and max) and the ratios' median [min, max]
 /// over motions. Motions where the peer has no samples are left out.
@@ -135,9 +143,7 @@ fn sweep_times(motions: &[(Vec<Sample>, Vec<Sample>)]) -> Option<RowTimes> {
     if per.is_empty() {
         return None;
     }
-    let column = |f: fn(&(Spread, Spread, Spread, Spread, f64, f64)) -> Spread| {
-        median_of(&per.iter().map(f).collect::<Vec<_>>())
-    };
+    let column = |f: fn(&PerMotion) -> Spread| median_of(&per.iter().map(f).collect::<Vec<_>>());
     Some(RowTimes {
         ours_cpu: column(|p| p.0),
         ours_wall: column(|p| p.1),
@@ -177,8 +183,11 @@ struct LlGap {
     motions: usize,
 }
 
-fn ll_gap<'a>(per_motion: impl Iterator<Item = (&'a str, &'a Sweep, Vec<Option<f64>>, Option<usize>)>) -> Option<LlGap> {
-    let (mut pairs, mut sum, mut worst, mut worst_at) = (0, 0.0, f64::NEG_INFINITY, (String::new(), 0));
+fn ll_gap<'a>(
+    per_motion: impl Iterator<Item = (&'a str, &'a Sweep, Vec<Option<f64>>, Option<usize>)>,
+) -> Option<LlGap> {
+    let (mut pairs, mut sum, mut worst, mut worst_at) =
+        (0, 0.0, f64::NEG_INFINITY, (String::new(), 0));
     let (mut same_k, mut motions) = (0, 0);
     for (name, ours, theirs, chosen) in per_motion {
         motions += 1;
@@ -217,11 +226,13 @@ fn gap_text(gap: &Option<LlGap>) -> String {
 }
 
 /// The linfa failures of the first repeat: `(fits, failed, per reason the K that failed)`.
-fn linfa_failures(report: &Report) -> (usize, usize, BTreeMap<String, Vec<(String, usize)>>) {
+fn linfa_failures(report: &Report) -> (usize, usize, FailuresByReason) {
     let (mut fits, mut failed) = (0, 0);
-    let mut reasons: BTreeMap<String, Vec<(String, usize)>> = BTreeMap::new();
+    let mut reasons = FailuresByReason::new();
     for m in &report.sweeps {
-        let Some(first) = m.linfa.first() else { continue };
+        let Some(first) = m.linfa.first() else {
+            continue;
+        };
         fits += first.mean_log_likelihood.len();
         failed += first.failures.len();
         for f in &first.failures {
@@ -293,12 +304,19 @@ pub(super) fn rows(report: &Report) -> Vec<Row> {
             .collect();
         let li_gap = ll_gap(report.sweeps.iter().filter_map(|m| {
             let (o, t) = (m.ours.first()?, m.linfa.first()?);
-            Some((m.name.as_str(), o, t.mean_log_likelihood.clone(), t.chosen_k))
+            Some((
+                m.name.as_str(),
+                o,
+                t.mean_log_likelihood.clone(),
+                t.chosen_k,
+            ))
         }));
         let (fits, failed, _) = linfa_failures(report);
         let li_times = sweep_times(&li);
-        let failures = if fits > 0 {
+        let failures = if failed > 0 {
             format!("{failed} of {fits} fits failed (see below); ")
+        } else if fits > 0 {
+            format!("all {fits} fits succeeded; ")
         } else {
             String::new()
         };
@@ -349,7 +367,10 @@ pub(super) fn rows(report: &Report) -> Vec<Row> {
         }
         for (name, side) in [(&gmr_name, &g.gmr), (&numpy_name, &g.numpy)] {
             let times = paired_times(&g.ours.single, &side.single);
-            let calls = format!("; {} calls per loop (ours {})", side.single_calls, g.ours.single_calls);
+            let calls = format!(
+                "; {} calls per loop (ours {})",
+                side.single_calls, g.ours.single_calls
+            );
             rows.push(Row {
                 what: single_what.clone(),
                 peer: name.clone(),
@@ -430,11 +451,17 @@ pub(super) fn render(report: &Report) -> String {
     if let Some(p) = &report.versions.python {
         versions.push(format!("Python {}", p.python));
         versions.push(format!("NumPy {}", p.numpy));
-        versions.push(format!("scikit-learn {}", p.sklearn.as_deref().unwrap_or("missing")));
+        versions.push(format!(
+            "scikit-learn {}",
+            p.sklearn.as_deref().unwrap_or("missing")
+        ));
         versions.push(format!("gmr {}", p.gmr.as_deref().unwrap_or("missing")));
     }
     if let Some(l) = &report.versions.linfa {
-        versions.push(format!("linfa-clustering {} (ndarray {})", l.linfa_clustering, l.ndarray));
+        versions.push(format!(
+            "linfa-clustering {} (ndarray {})",
+            l.linfa_clustering, l.ndarray
+        ));
     }
     let mut md = String::new();
     let _ = writeln!(
@@ -511,6 +538,39 @@ pub(super) fn render(report: &Report) -> String {
             "- samples whose density linfa's `ln(sum exp)` sends to -inf under its own \
              successful fits: {underflow}"
         );
+    }
+    if !report.probes.is_empty() {
+        md.push_str(
+            "\nlinfa scale probe (the first motion's rows times s, one sweep each side; the \
+             log-densities shift by -4 ln s, and linfa computes `ln sum exp` outside log space):\n",
+        );
+        for p in &report.probes {
+            let ours = match &p.ours {
+                Ok(s) => format!(
+                    "ours {} of {} K fitted",
+                    s.mean_log_likelihood
+                        .iter()
+                        .filter(|v| v.is_finite())
+                        .count(),
+                    s.mean_log_likelihood.len()
+                ),
+                Err(e) => format!("ours failed: {e}"),
+            };
+            let mut reasons: Vec<&str> =
+                p.linfa.failures.iter().map(|f| f.error.as_str()).collect();
+            reasons.dedup();
+            let linfa = if p.linfa.failures.is_empty() {
+                format!("linfa all {} K fitted", p.linfa.mean_log_likelihood.len())
+            } else {
+                format!(
+                    "linfa {} of {} K failed (`{}`)",
+                    p.linfa.failures.len(),
+                    p.linfa.mean_log_likelihood.len(),
+                    reasons.join("`, `")
+                )
+            };
+            let _ = writeln!(md, "- {} x {:.0e}: {ours}; {linfa}", p.motion, p.scale);
+        }
     }
     md
 }
@@ -637,6 +697,24 @@ mod tests {
                     ..GmrSide::default()
                 },
             }),
+            probes: vec![ScaleProbe {
+                motion: "Angle".into(),
+                scale: 1e80,
+                ours: Ok(sweep(0.01, vec![-700.0, -699.0, -698.0], 3)),
+                linfa: LinfaSweep {
+                    wall_s: 0.1,
+                    cpu_s: 0.1,
+                    mean_log_likelihood: vec![None; 3],
+                    chosen_k: None,
+                    failures: (1..=3)
+                        .map(|k| LinfaFailure {
+                            k,
+                            error: "Undefined ordering".into(),
+                        })
+                        .collect(),
+                    underflow_samples: vec![None; 3],
+                },
+            }],
         }
     }
 
@@ -647,9 +725,21 @@ mod tests {
         assert_eq!(rows.len(), 6);
         let sk = rows[0].times.unwrap();
         assert!((sk.cpu_ratio.median - 20.0).abs() < 1e-9, "{sk:?}");
-        assert!(rows[0].check.starts_with("same K on 0/1 motions"), "{}", rows[0].check);
-        assert!(rows[0].check.contains("max +0.1000 (Angle, K = 2)"), "{}", rows[0].check);
-        assert!(rows[1].check.starts_with("1 of 3 fits failed"), "{}", rows[1].check);
+        assert!(
+            rows[0].check.starts_with("same K on 0/1 motions"),
+            "{}",
+            rows[0].check
+        );
+        assert!(
+            rows[0].check.contains("max +0.1000 (Angle, K = 2)"),
+            "{}",
+            rows[0].check
+        );
+        assert!(
+            rows[1].check.starts_with("1 of 3 fits failed"),
+            "{}",
+            rows[1].check
+        );
         assert!(rows[1].check.contains("same K on 1/1"), "{}", rows[1].check);
         let batch = rows[2].times.unwrap();
         assert!((batch.cpu_ratio.median - 30.0).abs() < 1e-9);
@@ -657,16 +747,31 @@ mod tests {
         assert!(rows[2].check.contains(": agree"), "{}", rows[2].check);
         assert!(rows[3].times.is_none());
         assert!(rows[3].check.starts_with("unavailable: peer_server.py"));
-        assert!(rows[4].check.ends_with("10 calls per loop (ours 100)"), "{}", rows[4].check);
+        assert!(
+            rows[4].check.ends_with("10 calls per loop (ours 100)"),
+            "{}",
+            rows[4].check
+        );
 
         let md = render(&r);
-        assert!(md.starts_with("Machine: Test CPU, 2 cores; load average 1.00 at the start, ? at the end."));
+        assert!(md.starts_with(
+            "Machine: Test CPU, 2 cores; load average 1.00 at the start, ? at the end."
+        ));
         assert!(md.contains("| comparison | peer | CPU ours |"));
         assert!(md.contains("- 1 x `not converged`: Angle K=2"), "{md}");
         assert!(md.contains("under its own successful fits: 2"));
+        assert!(
+            md.contains(
+                "- Angle x 1e80: ours 3 of 3 K fitted; linfa 3 of 3 K failed (`Undefined ordering`)"
+            ),
+            "{md}"
+        );
         let table_lines = md.lines().filter(|l| l.starts_with("| ")).count();
         assert_eq!(table_lines, 1 + 6);
-        for line in md.lines().filter(|l| l.starts_with("| ") && !l.contains("---")) {
+        for line in md
+            .lines()
+            .filter(|l| l.starts_with("| ") && !l.contains("---"))
+        {
             assert_eq!(line.matches(" | ").count(), 8, "{line}");
         }
     }

@@ -212,8 +212,8 @@ fn score(model: &GaussianMixtureModel<f64>, data: &Array2<f64>) -> Result<(f64, 
             }
         }
         let log_det: f64 = (0..d).map(|i| 2.0 * l[i * d + i].ln()).sum();
-        let constant = weights[k].ln()
-            - 0.5 * (d as f64 * (2.0 * std::f64::consts::PI).ln() + log_det);
+        let constant =
+            weights[k].ln() - 0.5 * (d as f64 * (2.0 * std::f64::consts::PI).ln() + log_det);
         factors.push((l, constant));
     }
     let (mut total, mut underflow) = (0.0, 0);
