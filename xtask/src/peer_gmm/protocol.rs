@@ -4,13 +4,19 @@
 //! with a one-line message.
 
 use std::io::{BufRead, BufReader, Read, Write};
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, sync_channel};
+use std::time::Duration;
 
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 /// The longest reply line accepted (a batch of 1e5 2-D predictions is about 4 MB).
 pub(super) const MAX_REPLY_BYTES: usize = 64 << 20;
+
+/// The longest wait for one reply (a sweep takes about a second, 1000 one-point calls of
+/// the `gmr` package a few); a peer silent for longer is stopped.
+pub(super) const REPLY_TIMEOUT: Duration = Duration::from_secs(600);
 
 /// What went wrong talking to a peer server.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -22,6 +28,14 @@ pub(crate) enum ProtocolError {
         peer: String,
         /// `" (exit ...)"` when known.
         status: String,
+    },
+    /// No reply in time; the server was stopped.
+    #[error("{peer} did not answer within {seconds} s and was stopped")]
+    Timeout {
+        /// The server.
+        peer: String,
+        /// The bound.
+        seconds: u64,
     },
     /// A reply line longer than the bound.
     #[error("{peer} sent a reply longer than {limit} bytes")]
@@ -114,12 +128,14 @@ pub(super) fn one_line(s: &str) -> String {
     s.lines().next().unwrap_or("").chars().take(300).collect()
 }
 
-/// A running peer server.
+/// A running peer server. A thread reads its stdout line by line (each line bounded), so
+/// a reply can be awaited with a time bound.
 pub(super) struct LineServer {
     peer: String,
     child: Child,
     stdin: ChildStdin,
-    stdout: BufReader<ChildStdout>,
+    replies: Receiver<std::io::Result<Line>>,
+    timeout: Duration,
 }
 
 impl LineServer {
@@ -141,11 +157,24 @@ impl LineServer {
                 message: "no pipes to the server".to_owned(),
             });
         };
+        // One reply in flight at a time: a channel of one is enough.
+        let (send, replies) = sync_channel(1);
+        std::thread::spawn(move || {
+            let mut stdout = BufReader::new(stdout);
+            loop {
+                let line = read_bounded_line(&mut stdout, MAX_REPLY_BYTES);
+                let last = !matches!(line, Ok(Line::Complete(_)));
+                if send.send(line).is_err() || last {
+                    break;
+                }
+            }
+        });
         Ok(Self {
             peer: peer.to_owned(),
             child,
             stdin,
-            stdout: BufReader::new(stdout),
+            replies,
+            timeout: REPLY_TIMEOUT,
         })
     }
 
@@ -171,7 +200,19 @@ impl LineServer {
         if sent.is_err() {
             return Err(self.closed());
         }
-        match read_bounded_line(&mut self.stdout, MAX_REPLY_BYTES) {
+        let reply = match self.replies.recv_timeout(self.timeout) {
+            Ok(reply) => reply,
+            Err(RecvTimeoutError::Disconnected) => return Err(self.closed()),
+            Err(RecvTimeoutError::Timeout) => {
+                // Our own child, by its handle.
+                let _ = self.child.kill();
+                return Err(ProtocolError::Timeout {
+                    peer: self.peer.clone(),
+                    seconds: self.timeout.as_secs(),
+                });
+            }
+        };
+        match reply {
             Ok(Line::Complete(reply)) => parse_reply(&self.peer, &reply),
             Ok(Line::Eof) => Err(self.closed()),
             Ok(Line::TooLong) => Err(ProtocolError::TooLong {
@@ -215,6 +256,27 @@ mod tests {
     use super::*;
     use serde::Deserialize;
     use std::io::Cursor;
+
+    #[test]
+    fn dead_and_silent_servers_are_errors() {
+        #[derive(Serialize)]
+        struct Ping {
+            op: &'static str,
+        }
+        let ping = Ping { op: "versions" };
+        // Exits at once: its stdout closes.
+        let mut gone = LineServer::spawn("true", &mut Command::new("true")).unwrap();
+        let e = gone.request::<serde_json::Value>(&ping).unwrap_err();
+        assert!(matches!(e, ProtocolError::Closed { .. }), "{e}");
+        // Never answers: stopped after the (shortened) time bound.
+        let mut silent = LineServer::spawn("sleep", Command::new("sleep").arg("30")).unwrap();
+        silent.timeout = Duration::from_millis(200);
+        let e = silent.request::<serde_json::Value>(&ping).unwrap_err();
+        assert!(matches!(e, ProtocolError::Timeout { .. }), "{e}");
+        // A missing program is an error too, not a panic.
+        let missing = LineServer::spawn("nope", &mut Command::new("/nonexistent/peer"));
+        assert!(matches!(missing, Err(ProtocolError::Io { .. })));
+    }
 
     #[test]
     fn bounded_lines() {
