@@ -1,8 +1,8 @@
-//! Speed of the BIC sweep that model selection runs on a LASA-sized motion, and of one GMR
-//! prediction (the velocity field evaluated at one point).
+//! Speed of the BIC sweep that model selection runs on a LASA-sized motion (one thread and
+//! two), of one GMR prediction (the velocity field at one point, vectorised and by the
+//! scalar reference path) and of a batch prediction.
 //!
-//! Goals (docs/performance.md): sweep K = 1..15 on 300 x 4 samples under 4.5 ms on one
-//! thread and 1.8 times faster on two cores; one 2-D prediction with K = 10 under 100 ns.
+//! Goals and measured figures: docs/performance.md.
 
 use std::hint::black_box;
 
@@ -109,6 +109,29 @@ fn gmr_predict(c: &mut Criterion) {
             black_box(out)
         })
     });
+    // The scalar path the vectorised one replaced for m = 2 (kept as the test reference):
+    // the ratio of the two is the speed-up, measured in the same run.
+    c.bench_function("gmr_predict_2d_k10_scalar_reference", |b| {
+        b.iter(|| {
+            i = (i + 1) & 1023;
+            gmr.predict_reference(black_box(&points[i]), &mut out, &mut scratch);
+            black_box(out)
+        })
+    });
+    // A batch of 1e5 points: four at a time across the SIMD lanes.
+    let n = 100_000;
+    let inputs: Vec<f64> = (0..2 * n).map(|_| rng.random_range(-40.0..40.0)).collect();
+    let mut outputs = vec![0.0; 2 * n];
+    let mut group = c.benchmark_group("gmr_predict_batch_2d_k10");
+    group.throughput(criterion::Throughput::Elements(n as u64));
+    group.bench_function("1e5_points", |b| {
+        b.iter(|| {
+            gmr.predict_batch(black_box(&inputs), &mut outputs)
+                .expect("finite inputs");
+            black_box(&outputs);
+        })
+    });
+    group.finish();
 }
 
 criterion_group!(benches, bic_sweep, gmr_predict);

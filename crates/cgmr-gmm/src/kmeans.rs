@@ -9,7 +9,7 @@
 
 use rand::Rng;
 
-use crate::em::Isa;
+use crate::simd::Isa;
 
 /// Lloyd iteration cap (scikit-learn's `max_iter=300`).
 const MAX_LLOYD_ITERATIONS: usize = 300;

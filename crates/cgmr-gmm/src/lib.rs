@@ -46,6 +46,7 @@ mod kmeans;
 mod linalg;
 mod mixture;
 mod select;
+mod simd;
 
 pub use em::{
     EmConfig, EmConfigBuilder, FitReport, Init, MAX_EM_ITERATIONS, MAX_RESEEDS_PER_COMPONENT,

@@ -456,7 +456,7 @@ impl GaussianMixture {
 }
 
 /// Log-ratio to the largest term below which a term is taken as exactly 0.
-const NEGLIGIBLE_LOG_RATIO: f64 = -40.0;
+pub(crate) const NEGLIGIBLE_LOG_RATIO: f64 = -40.0;
 
 /// Turns `ln(pi_k N_k)` values into responsibilities in place by log-sum-exp.
 ///

@@ -44,7 +44,7 @@ mod workspace;
 
 pub use config::{EmConfig, EmConfigBuilder, FitReport, Init, MAX_EM_ITERATIONS};
 pub(crate) use driver::{Prepared, check_components_for, validate_data};
-pub(crate) use kernels::Isa;
+
 pub use standardise::Scaling;
 pub use workspace::MAX_RESEEDS_PER_COMPONENT;
 pub(crate) use workspace::Workspace;

@@ -1,10 +1,11 @@
 //! The buffers of a fit and the E- and M-steps that work on them.
 
 use super::kernels::{
-    Isa, center_columns, exp_shift_accumulate, log_probs_any, log_probs_fixed, moments_any,
+    center_columns, exp_shift_accumulate, log_probs_any, log_probs_fixed, moments_any,
     moments_fixed, sum,
 };
 use crate::kmeans::KMeans;
+use crate::simd::Isa;
 use crate::{GmmError, linalg};
 
 /// How many times one component may be re-seeded within one restart before the fit gives up.

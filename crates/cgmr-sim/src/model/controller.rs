@@ -192,20 +192,25 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
         if !self.switched && t >= self.switch_time * (1.0 - SWITCH_TIME_SLACK) {
             self.switched = true;
         }
-        model.gmr.evaluate(x, &mut self.scratch.gmr);
+        // The learned field's prediction first (it leaves the log-densities and the
+        // responsibilities in the scratch): with the controller off (`omega = 0`, as
+        // C-GMR+ is inside the demonstrated area) it is the command, bit for bit.
+        model.gmr.predict(x, velocity, &mut self.scratch.gmr);
         let region = model
             .area
             .classify(x, self.scratch.gmr.log_densities(), &self.ball);
         let mut omega = if self.switched { 1.0 } else { self.omega };
         let responsibilities = self.scratch.gmr.responsibilities();
-        self.steering.combine(
-            &model.gmr,
-            &model.gains,
-            x,
-            omega,
-            responsibilities,
-            velocity,
-        );
+        if omega != 0.0 {
+            self.steering.combine(
+                &model.gmr,
+                &model.gains,
+                x,
+                omega,
+                responsibilities,
+                velocity,
+            );
+        }
         if !self.switched
             && let Some(stall_speed) = model.activation.stall_speed
         {

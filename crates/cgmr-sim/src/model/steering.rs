@@ -76,6 +76,11 @@ impl Steering {
             let (e0, e1) = (x0 - self.target[0], x1 - self.target[1]);
             let (mut y0, mut y1) = (0.0, 0.0);
             for (c, &h) in self.packed2.iter().zip(responsibilities) {
+                // Components beyond the GMR's cut have exactly 0 and, along a motion, the
+                // same ones from tick to tick: a well-predicted skip.
+                if h == 0.0 {
+                    continue;
+                }
                 y0 += h * (c[0] * x0 + c[1] * x1 + c[4] + omega * (c[6] * e0 - c[8]));
                 y1 += h * (c[2] * x0 + c[3] * x1 + c[5] + omega * (c[7] * e1 - c[9]));
             }
