@@ -252,25 +252,31 @@ fn predict4<V: F64x4>(
     ])
 }
 
-/// Predicts `inputs` (`n x 2`) into `outputs` (`n x 2`) four points at a time by
-/// [`predict4`] (`terms`: one row per component); returns how many leading points it did
-/// (a multiple of four), and leaves the tail to the caller; a four-point group `predict4`
-/// declines goes to `fallback(points, outputs)`.
+/// A batch prediction's arguments: `inputs` (`n x 2`) into `outputs` (`n x 2`), with
+/// `terms` one row of log-terms per component.
+pub(super) struct Batch<'a> {
+    pub(super) lanes: &'a Lanes2,
+    pub(super) k_count: usize,
+    pub(super) inputs: &'a [f64],
+    pub(super) outputs: &'a mut [f64],
+    pub(super) terms: Vec<[f64; LANES]>,
+}
+
+/// Predicts a [`Batch`] four points at a time by [`predict4`]; returns how many leading
+/// points it did (a multiple of four), and leaves the tail to the caller; a four-point group
+/// `predict4` declines goes to `fallback(points, outputs)`.
 #[inline(always)]
 pub(super) fn predict_many<V: F64x4>(
-    lanes: &Lanes2,
-    k_count: usize,
-    inputs: &[f64],
-    outputs: &mut [f64],
-    terms: &mut [[f64; LANES]],
+    batch: &mut Batch<'_>,
     mut fallback: impl FnMut(&[f64], &mut [f64]),
 ) -> usize {
-    let groups = inputs.len() / (2 * LANES);
+    let groups = batch.inputs.len() / (2 * LANES);
     for g in 0..groups {
-        let points = &inputs[g * 2 * LANES..(g + 1) * 2 * LANES];
-        let out = &mut outputs[g * 2 * LANES..(g + 1) * 2 * LANES];
+        let points = &batch.inputs[g * 2 * LANES..(g + 1) * 2 * LANES];
+        let out = &mut batch.outputs[g * 2 * LANES..(g + 1) * 2 * LANES];
         let coordinate = |j: usize| V::load(&std::array::from_fn(|l| points[2 * l + j]));
-        match predict4(lanes, k_count, [coordinate(0), coordinate(1)], terms) {
+        let x = [coordinate(0), coordinate(1)];
+        match predict4(batch.lanes, batch.k_count, x, &mut batch.terms) {
             Some(y) => {
                 for l in 0..LANES {
                     out[2 * l] = y[0][l];
@@ -287,14 +293,10 @@ pub(super) fn predict_many<V: F64x4>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 pub(super) fn predict_many_avx2(
-    lanes: &Lanes2,
-    k_count: usize,
-    inputs: &[f64],
-    outputs: &mut [f64],
-    terms: &mut [[f64; LANES]],
+    batch: &mut Batch<'_>,
     fallback: impl FnMut(&[f64], &mut [f64]),
 ) -> usize {
-    predict_many::<Avx2x4>(lanes, k_count, inputs, outputs, terms, fallback)
+    predict_many::<Avx2x4>(batch, fallback)
 }
 
 /// `sum_k weights_k (A^k x + b^k)` for given weights, one per component (`o = 2`).

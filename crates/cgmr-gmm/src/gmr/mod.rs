@@ -626,29 +626,18 @@ impl Gmr {
         if let (2, Some(lanes2)) = (self.output_dim, &self.lanes2) {
             // Four points at a time across SIMD lanes; one row of log-terms per component
             // (a bounded allocation: K rows).
-            let k_count = self.n_components();
-            let mut terms = vec![[0.0; lanes::LANES]; k_count];
+            let mut batch = lanes::Batch {
+                lanes: lanes2,
+                k_count: self.n_components(),
+                inputs,
+                outputs,
+                terms: vec![[0.0; lanes::LANES]; self.n_components()],
+            };
             done = match self.isa {
-                Isa::Portable => lanes::predict_many::<Portable4>(
-                    lanes2,
-                    k_count,
-                    inputs,
-                    outputs,
-                    &mut terms,
-                    &mut one_by_one,
-                ),
+                Isa::Portable => lanes::predict_many::<Portable4>(&mut batch, &mut one_by_one),
                 // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2 and FMA.
                 #[cfg(target_arch = "x86_64")]
-                Isa::Avx2 => unsafe {
-                    lanes::predict_many_avx2(
-                        lanes2,
-                        k_count,
-                        inputs,
-                        outputs,
-                        &mut terms,
-                        &mut one_by_one,
-                    )
-                },
+                Isa::Avx2 => unsafe { lanes::predict_many_avx2(&mut batch, &mut one_by_one) },
             };
         }
         one_by_one(

@@ -201,15 +201,19 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
             .classify(x, self.scratch.gmr.log_densities(), &self.ball);
         let mut omega = if self.switched { 1.0 } else { self.omega };
         let responsibilities = self.scratch.gmr.responsibilities();
-        if omega != 0.0 {
-            self.steering.combine(
+        let steering = &self.steering;
+        let command = |omega: f64, velocity: &mut [f64]| {
+            steering.combine(
                 &model.gmr,
                 &model.gains,
                 x,
                 omega,
                 responsibilities,
                 velocity,
-            );
+            )
+        };
+        if omega != 0.0 {
+            command(omega, velocity);
         }
         if !self.switched
             && let Some(stall_speed) = model.activation.stall_speed
@@ -223,14 +227,7 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
                 self.switched = true;
                 self.stalled = true;
                 omega = 1.0;
-                self.steering.combine(
-                    &model.gmr,
-                    &model.gains,
-                    x,
-                    omega,
-                    responsibilities,
-                    velocity,
-                );
+                command(omega, velocity);
             }
         }
         self.held_omega = omega;
