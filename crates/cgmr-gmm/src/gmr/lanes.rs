@@ -192,9 +192,10 @@ pub(super) fn evaluate_avx2<const PREDICT: bool>(
     evaluate::<Avx2x4, PREDICT>(lanes, x, log_densities, responsibilities)
 }
 
-/// The regression at four points at once, lane `l` holding point `l` (`o = 2`): the
+/// The regression at four points at once, lane `p` holding point `p` (`o = 2`): the
 /// operations of [`evaluate`] with the components in turn and the points across the lanes,
-/// every component's `exp` computed (which ones matter differs from lane to lane). `terms`
+/// every component's `exp` computed (which ones matter differs from lane to lane; a
+/// component below the cut adds an exact 0 where the one-point path skips it). `terms`
 /// holds one row of log-terms per component. `None` if the log-sum-exp of any of the four
 /// points is degenerate (the caller then predicts them one by one).
 #[inline(always)]
@@ -225,12 +226,15 @@ fn predict4<V: F64x4>(
     if max.to_array().iter().any(|m| !m.is_finite()) {
         return None;
     }
-    let mut sum = V::splat(0.0);
-    let (mut y0, mut y1) = (V::splat(0.0), V::splat(0.0));
+    // One accumulator per position of a component in its block (`k mod LANES`), combined
+    // as the one-point path combines its lanes: the same sums in the same order, so a
+    // batch predicts each point bit for bit as `Gmr::predict` does.
+    let mut sum = [V::splat(0.0); LANES];
+    let mut y = [[V::splat(0.0); LANES]; 2];
     for (k, term) in terms[..k_count].iter().enumerate() {
         let (c, l) = component(k);
         let e = exp_within_cut(V::load(term).sub(max), NEGLIGIBLE_LOG_RATIO);
-        sum = sum.add(e);
+        sum[l] = sum[l].add(e);
         let f0 = V::splat(c.slope[0][l])
             .mul(x0)
             .add(V::splat(c.slope[1][l]).mul(x1))
@@ -239,16 +243,20 @@ fn predict4<V: F64x4>(
             .mul(x0)
             .add(V::splat(c.slope[3][l]).mul(x1))
             .add(V::splat(c.offset[1][l]));
-        y0 = e.mul_add(f0, y0);
-        y1 = e.mul_add(f1, y1);
+        y[0][l] = e.mul_add(f0, y[0][l]);
+        y[1][l] = e.mul_add(f1, y[1][l]);
     }
-    let (sum, y0, y1) = (sum.to_array(), y0.to_array(), y1.to_array());
-    if sum.iter().any(|s| !s.is_finite() || *s <= 0.0) {
+    let across = |v: [V; LANES]| -> [f64; LANES] {
+        let v = v.map(V::to_array);
+        std::array::from_fn(|p| (v[0][p] + v[1][p]) + (v[2][p] + v[3][p]))
+    };
+    let (total, y0, y1) = (across(sum), across(y[0]), across(y[1]));
+    if total.iter().any(|s| !s.is_finite() || *s <= 0.0) {
         return None;
     }
     Some([
-        std::array::from_fn(|l| y0[l] * (1.0 / sum[l])),
-        std::array::from_fn(|l| y1[l] * (1.0 / sum[l])),
+        std::array::from_fn(|p| y0[p] * (1.0 / total[p])),
+        std::array::from_fn(|p| y1[p] * (1.0 / total[p])),
     ])
 }
 

@@ -444,8 +444,9 @@ proptest! {
         }
     }
 
-    /// The batch path (four points across the lanes) against the scalar reference, for
-    /// batch lengths that leave a tail, with far and overflowing points mixed in.
+    /// The batch path (four points across the lanes) against the scalar reference, and
+    /// equal to the one-point path bit for bit, for batch lengths that leave a tail, with
+    /// far and overflowing points mixed in.
     #[test]
     fn batch_lane_path_equals_scalar_path(
         mixture in lane_mixture_strategy(),
@@ -466,8 +467,13 @@ proptest! {
             let o = build.output_dim();
             let mut outputs = vec![0.0; raw.len() * o];
             build.predict_batch(&inputs, &mut outputs).unwrap();
+            let mut scratch = build.scratch();
+            let mut single = vec![0.0; o];
             for (x, y) in inputs.chunks_exact(2).zip(outputs.chunks_exact(o)) {
                 check_lane_result(&build, x, y, &[])?;
+                // The batch makes each point's sums in the one-point path's order.
+                build.predict(x, &mut single, &mut scratch);
+                prop_assert_eq!(y, &single[..], "batch and one-point prediction at {:?}", x);
             }
         }
     }

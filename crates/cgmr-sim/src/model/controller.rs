@@ -192,29 +192,13 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
         if !self.switched && t >= self.switch_time * (1.0 - SWITCH_TIME_SLACK) {
             self.switched = true;
         }
-        // The learned field's prediction first (it leaves the log-densities and the
-        // responsibilities in the scratch): with the controller off (`omega = 0`, as
-        // C-GMR+ is inside the demonstrated area) it is the command, bit for bit.
-        model.gmr.predict(x, velocity, &mut self.scratch.gmr);
-        let region = model
-            .area
-            .classify(x, self.scratch.gmr.log_densities(), &self.ball);
-        let mut omega = if self.switched { 1.0 } else { self.omega };
-        let responsibilities = self.scratch.gmr.responsibilities();
-        let steering = &self.steering;
-        let command = |omega: f64, velocity: &mut [f64]| {
-            steering.combine(
-                &model.gmr,
-                &model.gains,
-                x,
-                omega,
-                responsibilities,
-                velocity,
-            )
-        };
-        if omega != 0.0 {
-            command(omega, velocity);
-        }
+        let (ball, current) = (&self.ball, if self.switched { 1.0 } else { self.omega });
+        let mut region = Region::Contraction;
+        let mut omega =
+            model.field_then_control(&self.steering, x, velocity, &mut self.scratch, |ld| {
+                region = model.area.classify(x, ld, ball);
+                current
+            });
         if !self.switched
             && let Some(stall_speed) = model.activation.stall_speed
         {
@@ -227,7 +211,15 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
                 self.switched = true;
                 self.stalled = true;
                 omega = 1.0;
-                command(omega, velocity);
+                let responsibilities = self.scratch.gmr.responsibilities();
+                self.steering.combine(
+                    &model.gmr,
+                    &model.gains,
+                    x,
+                    omega,
+                    responsibilities,
+                    velocity,
+                );
             }
         }
         self.held_omega = omega;

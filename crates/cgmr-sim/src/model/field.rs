@@ -96,14 +96,17 @@ impl VectorField for ControlledField<'_> {
     #[inline]
     fn velocity(&self, x: &[f64], out: &mut [f64], scratch: &mut CgmrScratch) {
         let model = self.model;
-        model.gmr.evaluate(x, &mut scratch.gmr);
-        let omega = match &self.mode {
-            OmegaMode::Fixed(omega) => *omega,
-            OmegaMode::SteadyState(ball) => model
-                .area
-                .classify(x, scratch.gmr.log_densities(), ball)
-                .activation(),
-        };
-        model.combine(x, omega, scratch.gmr.responsibilities(), out);
+        model.field_then_control(
+            &model.steering,
+            x,
+            out,
+            scratch,
+            |log_densities| match &self.mode {
+                OmegaMode::Fixed(omega) => *omega,
+                OmegaMode::SteadyState(ball) => {
+                    model.area.classify(x, log_densities, ball).activation()
+                }
+            },
+        );
     }
 }

@@ -309,9 +309,37 @@ impl CgmrModel {
         scratch: &mut CgmrScratch,
     ) -> Region {
         assert_eq!(out.len(), self.dim(), "output has the wrong dimension");
-        let region = self.classify(x, ball, scratch);
-        self.combine(x, omega, scratch.gmr.responsibilities(), out);
+        let mut region = Region::Contraction;
+        self.field_then_control(&self.steering, x, out, scratch, |log_densities| {
+            region = self.area.classify(x, log_densities, ball);
+            omega
+        });
         region
+    }
+
+    /// The one implementation of the command law's order: the learned field `f(x)` into
+    /// `out` first (`Gmr::predict`, which leaves the log-densities and responsibilities in
+    /// `scratch`), then, unless `omega_of(log-densities)` is exactly 0, the controlled
+    /// velocity (6) in its place. So wherever the controller is off, every path (the online
+    /// controller, rollouts, batched velocities) gives the learned field bit for bit.
+    /// Returns the `omega` used. `steering` holds the target (the model's, or a
+    /// controller's own).
+    #[inline]
+    pub(crate) fn field_then_control(
+        &self,
+        steering: &Steering,
+        x: &[f64],
+        out: &mut [f64],
+        scratch: &mut CgmrScratch,
+        omega_of: impl FnOnce(&[f64]) -> f64,
+    ) -> f64 {
+        self.gmr.predict(x, out, &mut scratch.gmr);
+        let omega = omega_of(scratch.gmr.log_densities());
+        if omega != 0.0 {
+            let responsibilities = scratch.gmr.responsibilities();
+            steering.combine(&self.gmr, &self.gains, x, omega, responsibilities, out);
+        }
+        omega
     }
 
     #[inline]
