@@ -40,6 +40,26 @@ fn bench(c: &mut Criterion) {
         });
     }
     group.finish();
+    // A fixed budget of L-BFGS iterations at the component count LASA's BIC picks (13-15):
+    // the time of the objective and its gradient, whatever the optimiser's stopping point.
+    let (em15, _) = EmConfig::builder(15)
+        .build()
+        .unwrap()
+        .fit(4, &data)
+        .unwrap();
+    let mut group = c.benchmark_group("seds_30_iterations");
+    group.sample_size(10);
+    for objective in [Objective::Likelihood, Objective::Mse] {
+        let config = SedsConfig::builder()
+            .objective(objective)
+            .max_iter(30)
+            .build()
+            .unwrap();
+        group.bench_function(format!("{objective:?}_k15"), |b| {
+            b.iter(|| config.learn(&demos, &em15).unwrap())
+        });
+    }
+    group.finish();
     let config = ClfConfig::builder().asymmetric_parts(3).build().unwrap();
     let (energy, report) = config.learn(&demos).unwrap();
     let field = ClfDmField::new(em.regression(2).unwrap(), energy, report.correction).unwrap();
