@@ -19,6 +19,8 @@ pub(crate) fn mat_mul_transposed(a: &[f64], b: &[f64], m: usize, c: &mut [f64]) 
 }
 
 /// `y = a x`.
+// Inlined into the objectives' per-sample loops, where `m` is often a constant.
+#[inline(always)]
 pub(crate) fn mat_vec(a: &[f64], x: &[f64], m: usize, y: &mut [f64]) {
     for i in 0..m {
         y[i] = (0..m).map(|j| a[i * m + j] * x[j]).sum();
@@ -45,6 +47,7 @@ pub(crate) fn cholesky(a: &[f64], m: usize, l: &mut [f64]) -> bool {
 }
 
 /// Solves `l z = d` (forward substitution, `l` lower triangular).
+#[inline(always)]
 pub(crate) fn solve_lower(l: &[f64], d: &[f64], m: usize, z: &mut [f64]) {
     for i in 0..m {
         let s: f64 = (0..i).map(|j| l[i * m + j] * z[j]).sum();
@@ -53,6 +56,7 @@ pub(crate) fn solve_lower(l: &[f64], d: &[f64], m: usize, z: &mut [f64]) {
 }
 
 /// Solves `l^T g = z` (back substitution, `l` lower triangular).
+#[inline(always)]
 pub(crate) fn solve_lower_transposed(l: &[f64], z: &[f64], m: usize, g: &mut [f64]) {
     for i in (0..m).rev() {
         let s: f64 = (i + 1..m).map(|j| l[j * m + i] * g[j]).sum();

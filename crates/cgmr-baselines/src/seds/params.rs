@@ -87,6 +87,22 @@ pub(super) struct Component {
     pub(super) d_log_det: f64,
 }
 
+impl Component {
+    fn zeros(m: usize) -> Self {
+        Component {
+            log_prior: 0.0,
+            logistic: 0.0,
+            mu: vec![0.0; m],
+            l: vec![0.0; m * m],
+            l_log_det: 0.0,
+            s: vec![0.0; m * m],
+            a: vec![0.0; m * m],
+            d: vec![0.0; m * m],
+            d_log_det: 0.0,
+        }
+    }
+}
+
 /// The map from parameters to mixtures.
 pub(super) struct Parametrisation {
     pub(super) m: usize,
@@ -117,60 +133,70 @@ impl Parametrisation {
     }
 
     pub(super) fn decode(&self, theta: &[f64]) -> Vec<Component> {
+        let mut comps = Vec::new();
+        self.decode_into(theta, &mut comps);
+        comps
+    }
+
+    /// [`Parametrisation::decode`] into `comps`, reusing its buffers (the objective decodes
+    /// at every evaluation).
+    pub(super) fn decode_into(&self, theta: &[f64], comps: &mut Vec<Component>) {
         let (m, lay) = (self.m, self.layout);
-        let logs: Vec<f64> = (0..self.k)
-            .map(|k| log_logistic(theta[k * lay.size]))
-            .collect();
-        let max = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let log_total = max + logs.iter().map(|l| (l - max).exp()).sum::<f64>().ln();
-        (0..self.k)
-            .map(|k| {
-                let p = &theta[k * lay.size..(k + 1) * lay.size];
-                let mut l = vec![0.0; m * m];
-                unpack_log_diagonal(&p[lay.l..lay.s], m, CHOLESKY_FLOOR, &mut l);
-                let mut d = vec![0.0; m * m];
-                unpack_log_diagonal(&p[lay.d..lay.size], m, CHOLESKY_FLOOR, &mut d);
-                let mut s = vec![0.0; m * m];
-                let mut q = 0;
-                for i in 0..m {
-                    for j in 0..=i {
-                        s[i * m + j] = p[lay.s + q];
-                        q += 1;
-                    }
+        comps.resize_with(self.k, || Component::zeros(m));
+        // `log_prior` holds `ln sigma(a^k)` until the normalisation below.
+        for (k, c) in comps.iter_mut().enumerate() {
+            c.log_prior = log_logistic(theta[k * lay.size]);
+        }
+        let max = comps
+            .iter()
+            .map(|c| c.log_prior)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let log_total = max
+            + comps
+                .iter()
+                .map(|c| (c.log_prior - max).exp())
+                .sum::<f64>()
+                .ln();
+        for (k, c) in comps.iter_mut().enumerate() {
+            let p = &theta[k * lay.size..(k + 1) * lay.size];
+            unpack_log_diagonal(&p[lay.l..lay.s], m, CHOLESKY_FLOOR, &mut c.l);
+            unpack_log_diagonal(&p[lay.d..lay.size], m, CHOLESKY_FLOOR, &mut c.d);
+            let s = &mut c.s;
+            s.iter_mut().for_each(|v| *v = 0.0);
+            let mut q = 0;
+            for i in 0..m {
+                for j in 0..=i {
+                    s[i * m + j] = p[lay.s + q];
+                    q += 1;
                 }
-                let mut a = vec![0.0; m * m];
-                mat_mul_transposed(&s, &s, m, &mut a);
-                a.iter_mut().for_each(|v| *v = -*v);
-                for i in 0..m {
-                    a[i * m + i] -= self.margin;
+            }
+            let a = &mut c.a;
+            mat_mul_transposed(s, s, m, a);
+            a.iter_mut().for_each(|v| *v = -*v);
+            for i in 0..m {
+                a[i * m + i] -= self.margin;
+            }
+            let mut q = 0;
+            for i in 0..m {
+                for j in 0..i {
+                    a[i * m + j] += p[lay.w + q];
+                    a[j * m + i] -= p[lay.w + q];
+                    q += 1;
                 }
-                let mut q = 0;
-                for i in 0..m {
-                    for j in 0..i {
-                        a[i * m + j] += p[lay.w + q];
-                        a[j * m + i] -= p[lay.w + q];
-                        q += 1;
-                    }
-                }
-                let log_diag = |f: &[f64]| (0..m).map(|i| f[i * m + i].ln()).sum::<f64>();
-                Component {
-                    // One component: its prior is 1, whatever the parameter says.
-                    log_prior: if self.k == 1 {
-                        0.0
-                    } else {
-                        logs[k] - log_total
-                    },
-                    logistic: logs[k].exp(),
-                    mu: p[lay.mu..lay.l].to_vec(),
-                    l_log_det: log_diag(&l),
-                    d_log_det: log_diag(&d),
-                    l,
-                    s,
-                    a,
-                    d,
-                }
-            })
-            .collect()
+            }
+            let log_diag = |f: &[f64]| (0..m).map(|i| f[i * m + i].ln()).sum::<f64>();
+            let log_logistic = c.log_prior;
+            // One component: its prior is 1, whatever the parameter says.
+            c.log_prior = if self.k == 1 {
+                0.0
+            } else {
+                log_logistic - log_total
+            };
+            c.logistic = log_logistic.exp();
+            c.mu.copy_from_slice(&p[lay.mu..lay.l]);
+            c.l_log_det = log_diag(&c.l);
+            c.d_log_det = log_diag(&c.d);
+        }
     }
 
     /// Chain rule from `H_k = dJ/d ln pi^k` to the logits, written into each component's
