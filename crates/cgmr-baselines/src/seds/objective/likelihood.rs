@@ -4,29 +4,65 @@
 // Index loops mirror the matrix formulas of the gradients; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
-use super::{Dim, SedsProblem, Workspace, exp, whiten_position};
+use super::{SedsProblem, Workspace, exp, whiten_position};
 use crate::linalg::{mat_vec, pack_gradient_log_diagonal, solve_lower, solve_lower_transposed};
 use crate::seds::params::CHOLESKY_FLOOR;
 
 impl SedsProblem {
     /// The objective, its gradient added into `grad`; `ws.comps` holds the decoded
     /// parameters.
-    pub(super) fn likelihood<D: Dim>(&self, dim: D, ws: &mut Workspace, grad: &mut [f64]) -> f64 {
-        let m = dim.m();
+    pub(super) fn likelihood(&self, ws: &mut Workspace, grad: &mut [f64]) -> f64 {
+        let m = self.param.m;
+        let total = if m == 2 {
+            self.likelihood_sums_planar(ws)
+        } else {
+            self.likelihood_sums(m, ws)
+        };
         let lay = self.param.layout;
         let Workspace {
             comps,
             acc,
-            log_weight: ell,
             per_component: h,
+            matrix: g_a,
+            full: g_full,
+            ..
+        } = ws;
+        // Gradient of the total log-likelihood, then of the mean negative one.
+        let scale = -1.0 / self.n as f64;
+        for (h, w) in h.iter_mut().zip(&acc.weight) {
+            *h = scale * w;
+        }
+        self.param.prior_gradient(comps, h, grad);
+        for (j, c) in comps.iter().enumerate() {
+            let gj = &mut grad[j * lay.size..(j + 1) * lay.size];
+            acc.position_gradient(j, c, scale, lay, g_full, gj);
+            g_a.copy_from_slice(&acc.slope[j * m * m..(j + 1) * m * m]);
+            g_a.iter_mut().for_each(|g| *g *= scale);
+            self.param.slope_gradient(c, g_a, gj);
+            for i in 0..m {
+                for q in 0..m {
+                    g_full[i * m + q] = scale * acc.noise[j * m * m + i * m + q];
+                }
+                g_full[i * m + i] -= scale * acc.weight[j] / c.d[i * m + i];
+            }
+            pack_gradient_log_diagonal(g_full, &c.d, m, CHOLESKY_FLOOR, &mut gj[lay.d..lay.size]);
+        }
+        -total / self.n as f64
+    }
+
+    /// The sums over the samples into `ws.acc`; returns the total log-likelihood.
+    pub(super) fn likelihood_sums(&self, m: usize, ws: &mut Workspace) -> f64 {
+        let Workspace {
+            comps,
+            acc,
+            log_weight: ell,
             z,
             w,
             diff,
             e,
             g_mu,
             g_e,
-            matrix: g_a,
-            full: g_full,
+            ..
         } = ws;
         acc.reset();
         let log_normaliser = m as f64 * (2.0 * std::f64::consts::PI).ln();
@@ -71,27 +107,6 @@ impl SedsProblem {
                 }
             }
         }
-        // Gradient of the total log-likelihood, then of the mean negative one.
-        let m = self.param.m;
-        let scale = -1.0 / self.n as f64;
-        for (h, w) in h.iter_mut().zip(&acc.weight) {
-            *h = scale * w;
-        }
-        self.param.prior_gradient(comps, h, grad);
-        for (j, c) in comps.iter().enumerate() {
-            let gj = &mut grad[j * lay.size..(j + 1) * lay.size];
-            acc.position_gradient(j, c, scale, lay, g_full, gj);
-            g_a.copy_from_slice(&acc.slope[j * m * m..(j + 1) * m * m]);
-            g_a.iter_mut().for_each(|g| *g *= scale);
-            self.param.slope_gradient(c, g_a, gj);
-            for i in 0..m {
-                for q in 0..m {
-                    g_full[i * m + q] = scale * acc.noise[j * m * m + i * m + q];
-                }
-                g_full[i * m + i] -= scale * acc.weight[j] / c.d[i * m + i];
-            }
-            pack_gradient_log_diagonal(g_full, &c.d, m, CHOLESKY_FLOOR, &mut gj[lay.d..lay.size]);
-        }
-        -total / self.n as f64
+        total
     }
 }

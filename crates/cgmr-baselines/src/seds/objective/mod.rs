@@ -15,7 +15,9 @@
 //! likelihood left switched-off components with noise variances of 1e30 (the joint
 //! covariance no longer factorises).
 //!
-//! - `likelihood.rs`, `mse.rs`: the sums over the samples, generic over [`Dim`];
+//! - `likelihood.rs`, `mse.rs`: the objectives, with their sums over the samples for any
+//!   `m`;
+//! - `planar.rs`: the same sums for `m = 2`, vectorised over the components;
 //! - `penalty.rs`: the safeguard.
 
 // Index loops mirror the matrix formulas of the gradients; iterator chains would hide them.
@@ -24,6 +26,7 @@
 mod likelihood;
 mod mse;
 mod penalty;
+mod planar;
 
 use std::cell::RefCell;
 
@@ -33,6 +36,7 @@ use crate::linalg::{pack_gradient_log_diagonal, solve_lower};
 use crate::optim::SmoothObjective;
 use crate::training::TrainingSet;
 use penalty::condition_penalty;
+use planar::Planar;
 
 pub(super) struct SedsProblem {
     pub(super) param: Parametrisation,
@@ -69,6 +73,8 @@ struct Workspace {
     /// `m x m` each.
     matrix: Vec<f64>,
     full: Vec<f64>,
+    /// The sums' workspace for `m = 2` (empty otherwise).
+    planar: Planar,
 }
 
 impl Workspace {
@@ -86,34 +92,12 @@ impl Workspace {
             g_e: vec![0.0; m],
             matrix: vec![0.0; m * m],
             full: vec![0.0; m * m],
+            planar: if m == 2 {
+                Planar::new(k)
+            } else {
+                Planar::default()
+            },
         }
-    }
-}
-
-/// The position dimension `m`: a compile-time constant for `m = 2` (LASA), so that the
-/// per-sample loops unroll, else a run-time value. One generic body serves both, so they
-/// compute the same operations in the same order.
-trait Dim: Copy {
-    fn m(self) -> usize;
-}
-
-#[derive(Clone, Copy)]
-struct Fixed<const M: usize>;
-
-impl<const M: usize> Dim for Fixed<M> {
-    #[inline(always)]
-    fn m(self) -> usize {
-        M
-    }
-}
-
-#[derive(Clone, Copy)]
-struct Dynamic(usize);
-
-impl Dim for Dynamic {
-    #[inline(always)]
-    fn m(self) -> usize {
-        self.0
     }
 }
 
@@ -160,11 +144,9 @@ impl SmoothObjective for SedsProblem {
         let ws = &mut *self.workspace.borrow_mut();
         self.param.decode_into(theta, &mut ws.comps);
         let m = self.param.m;
-        let value = match (self.objective, m) {
-            (Objective::Likelihood, 2) => self.likelihood(Fixed::<2>, ws, gradient),
-            (Objective::Likelihood, _) => self.likelihood(Dynamic(m), ws, gradient),
-            (Objective::Mse, 2) => self.mse(Fixed::<2>, ws, gradient),
-            (Objective::Mse, _) => self.mse(Dynamic(m), ws, gradient),
+        let value = match self.objective {
+            Objective::Likelihood => self.likelihood(ws, gradient),
+            Objective::Mse => self.mse(ws, gradient),
         };
         let lay = self.param.layout;
         let mut penalty = 0.0;
@@ -183,6 +165,7 @@ impl SmoothObjective for SedsProblem {
 }
 
 /// Per-component sums over the samples for the gradient.
+#[derive(Clone)]
 struct Accumulators {
     m: usize,
     /// Sum of the weights (responsibilities or MSE sensitivities).
@@ -221,7 +204,6 @@ impl Accumulators {
         }
     }
 
-    /// `m` is `self.m`, passed as a [`Dim`]'s value so that the loops unroll.
     #[inline(always)]
     fn add_position(&mut self, m: usize, j: usize, w: f64, g_mu: &[f64], z: &[f64]) {
         let mean = &mut self.mean[j * m..(j + 1) * m];
@@ -298,6 +280,40 @@ mod tests {
                 "{objective:?} K = {k} parameter {p}: analytic {} numeric {numeric}",
                 grad[p]
             );
+        }
+    }
+
+    /// The planar sums are the general ones to the bit, with components near and far
+    /// (weights 0 included).
+    #[test]
+    fn planar_sums_are_the_general_sums() {
+        for objective in [Objective::Likelihood, Objective::Mse] {
+            for spread in [0.8, 30.0] {
+                let (problem, theta) = random_problem(objective, 4);
+                let theta: Vec<f64> = theta.iter().map(|t| t * spread).collect();
+                let ws = &mut *problem.workspace.borrow_mut();
+                problem.param.decode_into(&theta, &mut ws.comps);
+                let (planar, general) = match objective {
+                    Objective::Likelihood => (
+                        problem.likelihood_sums_planar(ws),
+                        (ws.acc.clone(), problem.likelihood_sums(2, ws)),
+                    ),
+                    Objective::Mse => (
+                        problem.mse_sums_planar(ws),
+                        (ws.acc.clone(), problem.mse_sums(2, ws)),
+                    ),
+                };
+                let (planar_acc, general_total) = general;
+                assert_eq!(planar.to_bits(), general_total.to_bits(), "{objective:?}");
+                let bits = |a: &Accumulators| {
+                    [&a.weight, &a.mean, &a.factor, &a.slope, &a.noise]
+                        .into_iter()
+                        .flatten()
+                        .map(|v| v.to_bits())
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(bits(&planar_acc), bits(&ws.acc), "{objective:?} {spread}");
+            }
         }
     }
 

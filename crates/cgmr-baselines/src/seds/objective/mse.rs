@@ -4,15 +4,35 @@
 // Index loops mirror the matrix formulas of the gradients; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
-use super::{Dim, SedsProblem, Workspace, exp, whiten_position};
+use super::{SedsProblem, Workspace, exp, whiten_position};
 use crate::linalg::{mat_vec, solve_lower_transposed};
 
 impl SedsProblem {
     /// The objective, its gradient added into `grad`; `ws.comps` holds the decoded
     /// parameters.
-    pub(super) fn mse<D: Dim>(&self, dim: D, ws: &mut Workspace, grad: &mut [f64]) -> f64 {
-        let m = dim.m();
+    pub(super) fn mse(&self, ws: &mut Workspace, grad: &mut [f64]) -> f64 {
+        let m = self.param.m;
+        let loss = if m == 2 {
+            self.mse_sums_planar(ws)
+        } else {
+            self.mse_sums(m, ws)
+        };
         let lay = self.param.layout;
+        let Workspace {
+            comps, acc, full, ..
+        } = ws;
+        self.param.prior_gradient(comps, &acc.weight, grad);
+        for (j, c) in comps.iter().enumerate() {
+            let gj = &mut grad[j * lay.size..(j + 1) * lay.size];
+            acc.position_gradient(j, c, 1.0, lay, full, gj);
+            self.param
+                .slope_gradient(c, &acc.slope[j * m * m..(j + 1) * m * m], gj);
+        }
+        0.5 * loss * (1.0 / self.n as f64)
+    }
+
+    /// The sums over the samples into `ws.acc`; returns the sum of the squared errors.
+    pub(super) fn mse_sums(&self, m: usize, ws: &mut Workspace) -> f64 {
         let Workspace {
             comps,
             acc,
@@ -24,7 +44,6 @@ impl SedsProblem {
             e: f,
             g_mu,
             g_e: r,
-            full,
             ..
         } = ws;
         acc.reset();
@@ -77,14 +96,6 @@ impl SedsProblem {
                 acc.weight[j] += cw;
             }
         }
-        let m = self.param.m;
-        self.param.prior_gradient(comps, &acc.weight, grad);
-        for (j, c) in comps.iter().enumerate() {
-            let gj = &mut grad[j * lay.size..(j + 1) * lay.size];
-            acc.position_gradient(j, c, 1.0, lay, full, gj);
-            self.param
-                .slope_gradient(c, &acc.slope[j * m * m..(j + 1) * m * m], gj);
-        }
-        0.5 * loss * inv_n
+        loss
     }
 }
