@@ -288,8 +288,9 @@ mod tests {
     #[test]
     fn planar_sums_are_the_general_sums() {
         for objective in [Objective::Likelihood, Objective::Mse] {
-            for spread in [0.8, 30.0] {
-                let (problem, theta) = random_problem(objective, 4);
+            // One group of lanes filled, then two with padding.
+            for (k, spread) in [(4, 0.8), (4, 30.0), (7, 0.8), (7, 30.0)] {
+                let (problem, theta) = random_problem(objective, k);
                 let theta: Vec<f64> = theta.iter().map(|t| t * spread).collect();
                 let ws = &mut *problem.workspace.borrow_mut();
                 problem.param.decode_into(&theta, &mut ws.comps);
@@ -312,7 +313,11 @@ mod tests {
                         .map(|v| v.to_bits())
                         .collect::<Vec<_>>()
                 };
-                assert_eq!(bits(&planar_acc), bits(&ws.acc), "{objective:?} {spread}");
+                assert_eq!(
+                    bits(&planar_acc),
+                    bits(&ws.acc),
+                    "{objective:?} {k} {spread}"
+                );
             }
         }
     }

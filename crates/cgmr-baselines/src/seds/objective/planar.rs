@@ -1,137 +1,175 @@
 //! The per-sample sums of both objectives for planar motions (`m = 2`, as LASA), with the
-//! components side by side (one array per matrix entry) so that the loops over them
-//! vectorise. The same operations in the same order as the general path
-//! (`likelihood.rs`, `mse.rs`): a test checks that the two agree to the bit.
+//! components in groups of [`LANES`] side by side (one array per matrix entry), so that
+//! the arithmetic of a group vectorises. The same operations in the same order as the
+//! general path (`likelihood.rs`, `mse.rs`): a test checks that the two agree to the bit.
 //!
 //! The general path's sums start from the empty sum, `-0.0`: `-0.0 + t` is `t`, so
 //! `s = t0 + t1` here, but a solve's first row is `(d - (-0.0)) / l`, kept as written
 //! (it turns a `-0.0` into `0.0`).
 
+// Lane loops are the vectorised form; iterator chains would hide it.
+#![allow(clippy::needless_range_loop)]
+
 use super::{Accumulators, SedsProblem, Workspace, exp};
 use crate::seds::params::Component;
+
+/// Components per group.
+const LANES: usize = 4;
+type Lanes = [f64; LANES];
 
 /// The empty sum of the general path's triangular solves.
 const NO_TERMS: f64 = -0.0;
 
-/// One array of length `k` per quantity.
+/// The parameters of a group: `mu`, `L`, `A`, `D` entry by entry, then the per-component
+/// constants. Lanes past the last component hold unit factors, and their results are
+/// never read.
+#[derive(Clone, Copy, Default)]
+struct Group {
+    mu0: Lanes,
+    mu1: Lanes,
+    l00: Lanes,
+    l10: Lanes,
+    l11: Lanes,
+    a00: Lanes,
+    a01: Lanes,
+    a10: Lanes,
+    a11: Lanes,
+    d00: Lanes,
+    d10: Lanes,
+    d11: Lanes,
+    log_prior: Lanes,
+    l_log_det: Lanes,
+    d_log_det: Lanes,
+}
+
+/// One sample's quantities for a group: `z = L^-1 (x - mu)`, `w = D^-1 e` (likelihood)
+/// or `A x` (MSE), and the log-weight.
+#[derive(Clone, Copy, Default)]
+struct Terms {
+    z0: Lanes,
+    z1: Lanes,
+    w0: Lanes,
+    w1: Lanes,
+    log_weight: Lanes,
+}
+
+/// The sums of [`Accumulators`] for a group, entry by entry.
+#[derive(Clone, Copy, Default)]
+struct Sums {
+    weight: Lanes,
+    mean0: Lanes,
+    mean1: Lanes,
+    factor: [Lanes; 4],
+    slope: [Lanes; 4],
+    noise: [Lanes; 4],
+}
+
+/// `sum + term` where `on`, else `sum` untouched (the general path skips weights of 0).
+#[inline(always)]
+fn add(on: bool, sum: &mut f64, term: f64) {
+    *sum = if on { *sum + term } else { *sum };
+}
+
 #[derive(Default)]
 pub(super) struct Planar {
-    // Parameters: `mu`, `L`, `A`, `D` entry by entry, then the per-component constants.
-    mu0: Vec<f64>,
-    mu1: Vec<f64>,
-    l00: Vec<f64>,
-    l10: Vec<f64>,
-    l11: Vec<f64>,
-    a00: Vec<f64>,
-    a01: Vec<f64>,
-    a10: Vec<f64>,
-    a11: Vec<f64>,
-    d00: Vec<f64>,
-    d10: Vec<f64>,
-    d11: Vec<f64>,
-    log_prior: Vec<f64>,
-    l_log_det: Vec<f64>,
-    d_log_det: Vec<f64>,
-    // Per sample: `z = L^-1 (x - mu)`, `w = D^-1 e` (likelihood) or `A x` (MSE), the
-    // log-weight and the weight.
-    z0: Vec<f64>,
-    z1: Vec<f64>,
-    w0: Vec<f64>,
-    w1: Vec<f64>,
-    log_weight: Vec<f64>,
-    weight: Vec<f64>,
-    // The sums of [`Accumulators`], entry by entry.
-    s_weight: Vec<f64>,
-    mean0: Vec<f64>,
-    mean1: Vec<f64>,
-    factor: [Vec<f64>; 4],
-    slope: [Vec<f64>; 4],
-    noise: [Vec<f64>; 4],
+    groups: Vec<Group>,
+    terms: Vec<Terms>,
+    sums: Vec<Sums>,
+    /// Per group: the components' weights (0 past the last component).
+    weights: Vec<Lanes>,
 }
 
 impl Planar {
     pub(super) fn new(k: usize) -> Self {
-        let mut p = Planar::default();
-        for v in p.vectors() {
-            v.resize(k, 0.0);
+        let n = k.div_ceil(LANES);
+        Planar {
+            groups: vec![Group::default(); n],
+            terms: vec![Terms::default(); n],
+            sums: vec![Sums::default(); n],
+            weights: vec![[0.0; LANES]; n],
         }
-        p
-    }
-
-    fn vectors(&mut self) -> impl Iterator<Item = &mut Vec<f64>> {
-        [
-            &mut self.mu0,
-            &mut self.mu1,
-            &mut self.l00,
-            &mut self.l10,
-            &mut self.l11,
-            &mut self.a00,
-            &mut self.a01,
-            &mut self.a10,
-            &mut self.a11,
-            &mut self.d00,
-            &mut self.d10,
-            &mut self.d11,
-            &mut self.log_prior,
-            &mut self.l_log_det,
-            &mut self.d_log_det,
-            &mut self.z0,
-            &mut self.z1,
-            &mut self.w0,
-            &mut self.w1,
-            &mut self.log_weight,
-            &mut self.weight,
-            &mut self.s_weight,
-            &mut self.mean0,
-            &mut self.mean1,
-        ]
-        .into_iter()
-        .chain(&mut self.factor)
-        .chain(&mut self.slope)
-        .chain(&mut self.noise)
     }
 
     /// Loads the components (`m = 2`) and clears the sums.
     fn load(&mut self, comps: &[Component]) {
-        for (j, c) in comps.iter().enumerate() {
-            self.mu0[j] = c.mu[0];
-            self.mu1[j] = c.mu[1];
-            self.l00[j] = c.l[0];
-            self.l10[j] = c.l[2];
-            self.l11[j] = c.l[3];
-            self.a00[j] = c.a[0];
-            self.a01[j] = c.a[1];
-            self.a10[j] = c.a[2];
-            self.a11[j] = c.a[3];
-            self.d00[j] = c.d[0];
-            self.d10[j] = c.d[2];
-            self.d11[j] = c.d[3];
-            self.log_prior[j] = c.log_prior;
-            self.l_log_det[j] = c.l_log_det;
-            self.d_log_det[j] = c.d_log_det;
+        for (j, g) in self.groups.iter_mut().enumerate() {
+            for l in 0..LANES {
+                let Some(c) = comps.get(j * LANES + l) else {
+                    (g.l00[l], g.l11[l], g.d00[l], g.d11[l]) = (1.0, 1.0, 1.0, 1.0);
+                    continue;
+                };
+                (g.mu0[l], g.mu1[l]) = (c.mu[0], c.mu[1]);
+                (g.l00[l], g.l10[l], g.l11[l]) = (c.l[0], c.l[2], c.l[3]);
+                (g.a00[l], g.a01[l], g.a10[l], g.a11[l]) = (c.a[0], c.a[1], c.a[2], c.a[3]);
+                (g.d00[l], g.d10[l], g.d11[l]) = (c.d[0], c.d[2], c.d[3]);
+                g.log_prior[l] = c.log_prior;
+                g.l_log_det[l] = c.l_log_det;
+                g.d_log_det[l] = c.d_log_det;
+            }
         }
-        for sums in [&mut self.s_weight, &mut self.mean0, &mut self.mean1]
-            .into_iter()
-            .chain(&mut self.factor)
-            .chain(&mut self.slope)
-            .chain(&mut self.noise)
-        {
-            sums.iter_mut().for_each(|s| *s = 0.0);
+        self.sums.iter_mut().for_each(|s| *s = Sums::default());
+        self.weights.iter_mut().for_each(|w| *w = [0.0; LANES]);
+    }
+
+    /// Hands the sums of the `k` components to the general path's gradient assembly.
+    fn store(&self, k: usize, acc: &mut Accumulators) {
+        for j in 0..k {
+            let (s, l) = (&self.sums[j / LANES], j % LANES);
+            acc.weight[j] = s.weight[l];
+            acc.mean[2 * j] = s.mean0[l];
+            acc.mean[2 * j + 1] = s.mean1[l];
+            for e in 0..4 {
+                acc.factor[4 * j + e] = s.factor[e][l];
+                acc.slope[4 * j + e] = s.slope[e][l];
+                acc.noise[4 * j + e] = s.noise[e][l];
+            }
         }
     }
 
-    /// Hands the sums to the general path's gradient assembly.
-    fn store(&self, acc: &mut Accumulators) {
-        for j in 0..self.s_weight.len() {
-            acc.weight[j] = self.s_weight[j];
-            acc.mean[2 * j] = self.mean0[j];
-            acc.mean[2 * j + 1] = self.mean1[j];
-            for e in 0..4 {
-                acc.factor[4 * j + e] = self.factor[e][j];
-                acc.slope[4 * j + e] = self.slope[e][j];
-                acc.noise[4 * j + e] = self.noise[e][j];
-            }
-        }
+    /// The log-weights of the `k` components, in order.
+    fn log_weights(&self, k: usize) -> impl Iterator<Item = f64> + Clone + '_ {
+        self.terms.iter().flat_map(|t| t.log_weight).take(k)
+    }
+}
+
+/// `z = L^-1 (x - mu)` for a group, and `|z|^2`.
+#[inline(always)]
+fn whiten(g: &Group, x: [f64; 2], t: &mut Terms) -> Lanes {
+    let mut zz = [0.0; LANES];
+    for l in 0..LANES {
+        let z0 = (x[0] - g.mu0[l] - NO_TERMS) / g.l00[l];
+        let z1 = (x[1] - g.mu1[l] - g.l10[l] * z0) / g.l11[l];
+        zz[l] = z0 * z0 + z1 * z1;
+        (t.z0[l], t.z1[l]) = (z0, z1);
+    }
+    zz
+}
+
+/// `L^-T z` for a group.
+#[inline(always)]
+fn unwhiten(l00: &Lanes, l10: &Lanes, l11: &Lanes, z0: &Lanes, z1: &Lanes) -> (Lanes, Lanes) {
+    let (mut g0, mut g1) = ([0.0; LANES], [0.0; LANES]);
+    for l in 0..LANES {
+        g1[l] = (z1[l] - NO_TERMS) / l11[l];
+        g0[l] = (z0[l] - l10[l] * g1[l]) / l00[l];
+    }
+    (g0, g1)
+}
+
+/// The position sums of a group with weights `r`: `r L^-T z` and `r L^-T z z^T`, for the
+/// lanes whose component's weight is not 0 (`on`).
+#[inline(always)]
+fn add_position(g: &Group, t: &Terms, r: &Lanes, on: &[bool; LANES], s: &mut Sums) {
+    let (g0, g1) = unwhiten(&g.l00, &g.l10, &g.l11, &t.z0, &t.z1);
+    for l in 0..LANES {
+        let on = on[l];
+        let (z0, z1) = (t.z0[l], t.z1[l]);
+        add(on, &mut s.mean0[l], r[l] * g0[l]);
+        add(on, &mut s.mean1[l], r[l] * g1[l]);
+        add(on, &mut s.factor[0][l], r[l] * g0[l] * z0);
+        add(on, &mut s.factor[1][l], r[l] * g0[l] * z1);
+        add(on, &mut s.factor[2][l], r[l] * g1[l] * z0);
+        add(on, &mut s.factor[3][l], r[l] * g1[l] * z1);
     }
 }
 
@@ -139,134 +177,114 @@ impl SedsProblem {
     /// The likelihood's sums over the samples into `ws.acc`; returns the total
     /// log-likelihood.
     pub(super) fn likelihood_sums_planar(&self, ws: &mut Workspace) -> f64 {
+        let k = ws.comps.len();
         let p = &mut ws.planar;
         p.load(&ws.comps);
-        let k = ws.comps.len();
         let log_normaliser = 2.0 * (2.0 * std::f64::consts::PI).ln();
         let mut total = 0.0;
         for (x, v) in self.x.chunks_exact(2).zip(self.v.chunks_exact(2)) {
-            let (x0, x1, v0, v1) = (x[0], x[1], v[0], v[1]);
-            for j in 0..k {
-                let z0 = (x0 - p.mu0[j] - NO_TERMS) / p.l00[j];
-                let z1 = (x1 - p.mu1[j] - p.l10[j] * z0) / p.l11[j];
-                let zz = z0 * z0 + z1 * z1;
-                let e0 = v0 - (p.a00[j] * x0 + p.a01[j] * x1);
-                let e1 = v1 - (p.a10[j] * x0 + p.a11[j] * x1);
-                let w0 = (e0 - NO_TERMS) / p.d00[j];
-                let w1 = (e1 - p.d10[j] * w0) / p.d11[j];
-                let ww = w0 * w0 + w1 * w1;
-                p.log_weight[j] = p.log_prior[j]
-                    - 0.5 * (zz + ww)
-                    - p.l_log_det[j]
-                    - p.d_log_det[j]
-                    - log_normaliser;
-                (p.z0[j], p.z1[j], p.w0[j], p.w1[j]) = (z0, z1, w0, w1);
+            let (x, v) = ([x[0], x[1]], [v[0], v[1]]);
+            for (g, t) in p.groups.iter().zip(p.terms.iter_mut()) {
+                let zz = whiten(g, x, t);
+                for l in 0..LANES {
+                    let e0 = v[0] - (g.a00[l] * x[0] + g.a01[l] * x[1]);
+                    let e1 = v[1] - (g.a10[l] * x[0] + g.a11[l] * x[1]);
+                    let w0 = (e0 - NO_TERMS) / g.d00[l];
+                    let w1 = (e1 - g.d10[l] * w0) / g.d11[l];
+                    let ww = w0 * w0 + w1 * w1;
+                    t.log_weight[l] = g.log_prior[l]
+                        - 0.5 * (zz[l] + ww)
+                        - g.l_log_det[l]
+                        - g.d_log_det[l]
+                        - log_normaliser;
+                    (t.w0[l], t.w1[l]) = (w0, w1);
+                }
             }
-            let ell = &p.log_weight[..k];
-            let max = ell.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let lse = max + ell.iter().map(|&l| exp(l - max)).sum::<f64>().ln();
+            let max = p.log_weights(k).fold(f64::NEG_INFINITY, f64::max);
+            let lse = max + p.log_weights(k).map(|l| exp(l - max)).sum::<f64>().ln();
             total += lse;
             for j in 0..k {
-                p.weight[j] = exp(ell[j] - lse);
+                let ell = p.terms[j / LANES].log_weight[j % LANES];
+                p.weights[j / LANES][j % LANES] = exp(ell - lse);
             }
-            for j in 0..k {
-                let r = p.weight[j];
-                // The general path skips r = 0: keep every sum as it is there.
-                let on = r != 0.0;
-                let (z0, z1, w0, w1) = (p.z0[j], p.z1[j], p.w0[j], p.w1[j]);
-                let g1 = (z1 - NO_TERMS) / p.l11[j];
-                let g0 = (z0 - p.l10[j] * g1) / p.l00[j];
-                let h1 = (w1 - NO_TERMS) / p.d11[j];
-                let h0 = (w0 - p.d10[j] * h1) / p.d00[j];
-                let add = |sum: &mut f64, term: f64| {
-                    if on {
-                        *sum += term;
-                    }
-                };
-                add(&mut p.mean0[j], r * g0);
-                add(&mut p.mean1[j], r * g1);
-                add(&mut p.factor[0][j], r * g0 * z0);
-                add(&mut p.factor[1][j], r * g0 * z1);
-                add(&mut p.factor[2][j], r * g1 * z0);
-                add(&mut p.factor[3][j], r * g1 * z1);
-                add(&mut p.s_weight[j], r);
-                add(&mut p.slope[0][j], r * h0 * x0);
-                add(&mut p.slope[1][j], r * h0 * x1);
-                add(&mut p.slope[2][j], r * h1 * x0);
-                add(&mut p.slope[3][j], r * h1 * x1);
-                add(&mut p.noise[0][j], r * h0 * w0);
-                add(&mut p.noise[1][j], r * h0 * w1);
-                add(&mut p.noise[2][j], r * h1 * w0);
-                add(&mut p.noise[3][j], r * h1 * w1);
+            let groups = p.groups.iter().zip(&p.terms).zip(&p.weights);
+            for (((g, t), r), s) in groups.zip(&mut p.sums) {
+                let on = r.map(|r| r != 0.0);
+                add_position(g, t, r, &on, s);
+                let (h0, h1) = unwhiten(&g.d00, &g.d10, &g.d11, &t.w0, &t.w1);
+                for l in 0..LANES {
+                    let (on, r) = (on[l], r[l]);
+                    let (w0, w1) = (t.w0[l], t.w1[l]);
+                    add(on, &mut s.weight[l], r);
+                    add(on, &mut s.slope[0][l], r * h0[l] * x[0]);
+                    add(on, &mut s.slope[1][l], r * h0[l] * x[1]);
+                    add(on, &mut s.slope[2][l], r * h1[l] * x[0]);
+                    add(on, &mut s.slope[3][l], r * h1[l] * x[1]);
+                    add(on, &mut s.noise[0][l], r * h0[l] * w0);
+                    add(on, &mut s.noise[1][l], r * h0[l] * w1);
+                    add(on, &mut s.noise[2][l], r * h1[l] * w0);
+                    add(on, &mut s.noise[3][l], r * h1[l] * w1);
+                }
             }
         }
-        p.store(&mut ws.acc);
+        p.store(k, &mut ws.acc);
         total
     }
 
     /// The MSE's sums over the samples into `ws.acc`; returns the sum of the squared
     /// errors.
     pub(super) fn mse_sums_planar(&self, ws: &mut Workspace) -> f64 {
+        let k = ws.comps.len();
         let p = &mut ws.planar;
         p.load(&ws.comps);
-        let k = ws.comps.len();
         let mut loss = 0.0;
         let inv_n = 1.0 / self.n as f64;
         for (x, v) in self.x.chunks_exact(2).zip(self.v.chunks_exact(2)) {
-            let (x0, x1) = (x[0], x[1]);
-            for j in 0..k {
-                let z0 = (x0 - p.mu0[j] - NO_TERMS) / p.l00[j];
-                let z1 = (x1 - p.mu1[j] - p.l10[j] * z0) / p.l11[j];
-                let zz = z0 * z0 + z1 * z1;
-                p.log_weight[j] = p.log_prior[j] - 0.5 * zz - p.l_log_det[j];
-                p.w0[j] = p.a00[j] * x0 + p.a01[j] * x1;
-                p.w1[j] = p.a10[j] * x0 + p.a11[j] * x1;
-                (p.z0[j], p.z1[j]) = (z0, z1);
+            let x = [x[0], x[1]];
+            for (g, t) in p.groups.iter().zip(p.terms.iter_mut()) {
+                let zz = whiten(g, x, t);
+                for l in 0..LANES {
+                    t.log_weight[l] = g.log_prior[l] - 0.5 * zz[l] - g.l_log_det[l];
+                    t.w0[l] = g.a00[l] * x[0] + g.a01[l] * x[1];
+                    t.w1[l] = g.a10[l] * x[0] + g.a11[l] * x[1];
+                }
             }
-            let logw = &p.log_weight[..k];
-            let max = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let max = p.log_weights(k).fold(f64::NEG_INFINITY, f64::max);
             for j in 0..k {
-                p.weight[j] = exp(logw[j] - max);
+                let logw = p.terms[j / LANES].log_weight[j % LANES];
+                p.weights[j / LANES][j % LANES] = exp(logw - max);
             }
-            let sum: f64 = p.weight[..k].iter().sum();
+            let sum: f64 = p.weights.iter().flatten().take(k).sum();
             let (mut f0, mut f1) = (0.0, 0.0);
             for j in 0..k {
-                let h = p.weight[j] / sum;
-                p.weight[j] = h;
-                f0 += h * p.w0[j];
-                f1 += h * p.w1[j];
+                let (t, h) = (&p.terms[j / LANES], &mut p.weights[j / LANES][j % LANES]);
+                *h /= sum;
+                f0 += *h * t.w0[j % LANES];
+                f1 += *h * t.w1[j % LANES];
             }
             let (res0, res1) = (f0 - v[0], f1 - v[1]);
             loss += res0 * res0;
             loss += res1 * res1;
             let (r0, r1) = (res0 * inv_n, res1 * inv_n);
-            for j in 0..k {
-                let h = p.weight[j];
-                // The general path skips h = 0: keep every sum as it is there.
-                let on = h != 0.0;
-                let add = |sum: &mut f64, term: f64| {
-                    if on {
-                        *sum += term;
-                    }
-                };
-                add(&mut p.slope[0][j], h * r0 * x0);
-                add(&mut p.slope[1][j], h * r0 * x1);
-                add(&mut p.slope[2][j], h * r1 * x0);
-                add(&mut p.slope[3][j], h * r1 * x1);
-                let cw = h * (r0 * (p.w0[j] - f0) + r1 * (p.w1[j] - f1));
-                let (z0, z1) = (p.z0[j], p.z1[j]);
-                let g1 = (z1 - NO_TERMS) / p.l11[j];
-                let g0 = (z0 - p.l10[j] * g1) / p.l00[j];
-                add(&mut p.mean0[j], cw * g0);
-                add(&mut p.mean1[j], cw * g1);
-                add(&mut p.factor[0][j], cw * g0 * z0);
-                add(&mut p.factor[1][j], cw * g0 * z1);
-                add(&mut p.factor[2][j], cw * g1 * z0);
-                add(&mut p.factor[3][j], cw * g1 * z1);
-                add(&mut p.s_weight[j], cw);
+            let groups = p.groups.iter().zip(&p.terms).zip(&p.weights);
+            for (((g, t), h), s) in groups.zip(&mut p.sums) {
+                let on = h.map(|h| h != 0.0);
+                let mut cw = [0.0; LANES];
+                for l in 0..LANES {
+                    let (on, h) = (on[l], h[l]);
+                    add(on, &mut s.slope[0][l], h * r0 * x[0]);
+                    add(on, &mut s.slope[1][l], h * r0 * x[1]);
+                    add(on, &mut s.slope[2][l], h * r1 * x[0]);
+                    add(on, &mut s.slope[3][l], h * r1 * x[1]);
+                    cw[l] = h * (r0 * (t.w0[l] - f0) + r1 * (t.w1[l] - f1));
+                }
+                add_position(g, t, &cw, &on, s);
+                for l in 0..LANES {
+                    add(on[l], &mut s.weight[l], cw[l]);
+                }
             }
         }
-        p.store(&mut ws.acc);
+        p.store(k, &mut ws.acc);
         loss
     }
 }
