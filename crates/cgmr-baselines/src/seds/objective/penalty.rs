@@ -20,6 +20,9 @@ const CONDITION_WEIGHT: f64 = 1.0;
 /// `C` itself it would carry an absolute rounding of `eps lambda_max`, all of it when `C` is
 /// as thin as the matrices this acts on.
 pub(super) fn condition_penalty(factor: &[f64], m: usize, gradient: &mut [f64]) -> f64 {
+    if surely_round(factor, m) {
+        return 0.0;
+    }
     let mut c = vec![0.0; m * m];
     mat_mul_transposed(factor, factor, m, &mut c);
     let (largest, v_max) = top_eigenpair(&c, m);
@@ -68,6 +71,18 @@ pub(super) fn condition_penalty(factor: &[f64], m: usize, gradient: &mut [f64]) 
     CONDITION_WEIGHT * excess * excess
 }
 
+/// Whether `cond(F F^T)` is certainly below a tenth of the limit, by a bound that costs far
+/// less than the eigenvalues: `cond = s_1^2 / s_m^2 <= s_1^2m / det(F)^2 <= |F|_F^2m /
+/// det(F)^2` (`s_i` the singular values of `F`, whose squares multiply to `det(F)^2`). The
+/// computed excess of such a factor is then negative whatever its rounding, so skipping it
+/// changes no value; almost every factor is this round.
+fn surely_round(factor: &[f64], m: usize) -> bool {
+    let frobenius: f64 = factor.iter().map(|f| f * f).sum();
+    let det: f64 = (0..m).map(|i| factor[i * m + i]).product();
+    // An overflow or a zero determinant fails the test (inf or NaN): the full computation.
+    frobenius.powi(m as i32) / (det * det) < 0.1 * CONDITION_LIMIT
+}
+
 /// The largest eigenvalue of a symmetric matrix and its unit eigenvector.
 fn top_eigenpair(a: &[f64], m: usize) -> (f64, Vec<f64>) {
     let mut values = vec![0.0; m];
@@ -77,4 +92,25 @@ fn top_eigenpair(a: &[f64], m: usize) -> (f64, Vec<f64>) {
         .max_by(|&i, &j| values[i].total_cmp(&values[j]))
         .unwrap_or(0);
     (values[top], (0..m).map(|i| vectors[i * m + top]).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bound's early exit gives the full computation's value: 0 below the limit, and
+    /// factors near and past the limit are computed in full.
+    #[test]
+    fn the_round_test_agrees_with_the_full_computation() {
+        let mut gradient = [0.0; 4];
+        for (thin, expect_round) in [(1.0, true), (0.05, true), (3e-3, false), (1e-4, false)] {
+            let factor = [1.0, 0.0, 0.3, thin];
+            assert_eq!(surely_round(&factor, 2), expect_round, "{thin}");
+            let penalty = condition_penalty(&factor, 2, &mut gradient);
+            // cond ~ 1 / thin^2: the penalty acts past 1e6.
+            assert_eq!(penalty > 0.0, thin < 1e-3, "{thin}: {penalty}");
+        }
+        assert!(!surely_round(&[0.0, 0.0, 1.0, 1.0], 2));
+        assert!(!surely_round(&[1e200, 0.0, 1e200, 1e200], 2));
+    }
 }
