@@ -1,76 +1,57 @@
-//! The previous `dtw_path` (one byte per cell), kept as the oracle the packed one must
-//! match exactly: the same distance bit for bit and the same path.
-
-use std::mem;
+//! The textbook DTW, written plainly (the full `n x m` matrix, one cell at a time, row by
+//! row), as the oracle the striped sweeps must match exactly: the same distance bit for bit
+//! and the same path.
 
 use proptest::prelude::*;
 
-use super::{DtwAlignment, dtw_path, fill_costs};
+use super::{DtwAlignment, dtw_distance, dtw_path};
+use crate::geometry::euclidean_distance;
 use crate::path::Path;
 
-/// Where the best path into a cell came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Step {
-    Start,
-    Diagonal,
-    AdvanceFirst,
-    AdvanceSecond,
-}
-
-/// The one-byte-per-cell implementation, as it was (without its error handling).
-fn byte_matrix_dtw_path(a: Path<'_>, b: Path<'_>) -> DtwAlignment {
+/// `D(i, j) = ||a_i - b_j|| + min(D(i-1, j-1), D(i-1, j), D(i, j-1))`, then the path back
+/// from `(n-1, m-1)`, preferring the diagonal, then advancing `a`, then advancing `b`.
+fn full_matrix_dtw(a: Path<'_>, b: Path<'_>) -> DtwAlignment {
     let (n, m) = (a.num_points(), b.num_points());
-    let mut steps = vec![Step::Start; n * m];
-    let mut previous = vec![0.0; m];
-    let mut current = vec![0.0; m];
-    let mut costs = vec![0.0; m];
-    for ((i, p), row_steps) in a.points().enumerate().zip(steps.chunks_exact_mut(m)) {
-        fill_costs(p, b, &mut costs);
-        if i == 0 {
-            let mut running = 0.0;
-            for ((slot, cost), step) in current.iter_mut().zip(&costs).zip(row_steps.iter_mut()) {
-                running += cost;
-                *slot = running;
-                *step = Step::AdvanceSecond;
-            }
-            row_steps[0] = Step::Start;
-        } else {
-            let mut left = previous[0] + costs[0];
-            current[0] = left;
-            row_steps[0] = Step::AdvanceFirst;
-            let rest = current[1..]
-                .iter_mut()
-                .zip(&costs[1..])
-                .zip(&mut row_steps[1..]);
-            for (((slot, cost), step), up) in rest.zip(previous.windows(2)) {
-                let advance_first = up[1] < up[0];
-                let best_above = if advance_first { up[1] } else { up[0] };
-                let advance_second = left < best_above;
-                left = if advance_second { left } else { best_above } + cost;
-                *slot = left;
-                *step = match (advance_second, advance_first) {
-                    (true, _) => Step::AdvanceSecond,
-                    (false, true) => Step::AdvanceFirst,
-                    (false, false) => Step::Diagonal,
-                };
-            }
+    let mut d = vec![vec![0.0; m]; n];
+    for i in 0..n {
+        for j in 0..m {
+            let cost = euclidean_distance(a.point(i), b.point(j));
+            d[i][j] = match (i, j) {
+                (0, 0) => cost,
+                (0, _) => d[0][j - 1] + cost,
+                (_, 0) => d[i - 1][0] + cost,
+                _ => {
+                    let (diagonal, above, left) = (d[i - 1][j - 1], d[i - 1][j], d[i][j - 1]);
+                    let best_above = if above < diagonal { above } else { diagonal };
+                    (if left < best_above { left } else { best_above }) + cost
+                }
+            };
         }
-        mem::swap(&mut previous, &mut current);
     }
-    let mut path = Vec::with_capacity(n + m - 1);
+    let mut path = vec![(n - 1, m - 1)];
     let (mut i, mut j) = (n - 1, m - 1);
-    loop {
+    while (i, j) != (0, 0) {
+        (i, j) = if i == 0 {
+            (0, j - 1)
+        } else if j == 0 {
+            (i - 1, 0)
+        } else {
+            let (diagonal, above, left) = (d[i - 1][j - 1], d[i - 1][j], d[i][j - 1]);
+            let advance_first = above < diagonal;
+            let best_above = if advance_first { above } else { diagonal };
+            if left < best_above {
+                (i, j - 1)
+            } else if advance_first {
+                (i - 1, j)
+            } else {
+                (i - 1, j - 1)
+            }
+        };
         path.push((i, j));
-        match steps[i * m + j] {
-            Step::Start => break,
-            Step::Diagonal => (i, j) = (i - 1, j - 1),
-            Step::AdvanceFirst => i -= 1,
-            Step::AdvanceSecond => j -= 1,
-        }
     }
     path.reverse();
     DtwAlignment {
-        distance: previous[m - 1],
+        distance: d[n - 1][m - 1],
         path,
         points: (n, m),
         dim: a.dim(),
@@ -79,16 +60,18 @@ fn byte_matrix_dtw_path(a: Path<'_>, b: Path<'_>) -> DtwAlignment {
 
 /// Coordinates with many ties (small integers, zeros), ordinary values and huge / tiny
 /// magnitudes, so that equal costs and equal partial sums, where the tie rules decide, are
-/// common.
+/// common, and so are the costs that the scaled formula computes.
 fn coordinate() -> impl Strategy<Value = f64> {
     prop_oneof![
         3 => (-2i32..=2).prop_map(f64::from),
         1 => -100.0..100.0f64,
         1 => (-1.0..1.0f64).prop_map(|x| x * 1e150),
         1 => (-1.0..1.0f64).prop_map(|x| x * 1e-150),
+        1 => (-1.0..1.0f64).prop_map(|x| x * 1e-170),
     ]
 }
 
+/// Up to 40 points a side: several full stripes, and every narrower remainder.
 fn pair() -> impl Strategy<Value = (usize, Vec<f64>, Vec<f64>)> {
     (1usize..=4, 1usize..=40, 1usize..=40).prop_flat_map(|(dim, n, m)| {
         (
@@ -100,33 +83,57 @@ fn pair() -> impl Strategy<Value = (usize, Vec<f64>, Vec<f64>)> {
 }
 
 proptest! {
-    #![proptest_config(cgmr_testkit::config(256))]
+    #![proptest_config(cgmr_testkit::config(512))]
 
     #[test]
-    fn the_packed_path_equals_the_byte_matrix_oracle((dim, a_data, b_data) in pair()) {
+    fn the_sweeps_equal_the_full_matrix((dim, a_data, b_data) in pair()) {
         let a = Path::new(dim, &a_data).unwrap();
         let b = Path::new(dim, &b_data).unwrap();
-        let packed = dtw_path(a, b).unwrap();
-        let oracle = byte_matrix_dtw_path(a, b);
-        prop_assert_eq!(packed.distance().to_bits(), oracle.distance.to_bits());
-        prop_assert_eq!(packed, oracle);
+        let oracle = full_matrix_dtw(a, b);
+        let alignment = dtw_path(a, b).unwrap();
+        prop_assert_eq!(alignment.distance().to_bits(), oracle.distance.to_bits());
+        prop_assert_eq!(&alignment, &oracle);
+        // Both orders: dtw_distance sweeps along the longer curve whichever comes first.
+        prop_assert_eq!(dtw_distance(a, b).unwrap().to_bits(), oracle.distance.to_bits());
+        prop_assert_eq!(dtw_distance(b, a).unwrap().to_bits(), oracle.distance.to_bits());
     }
 }
 
+/// `n` points of one spiral arm (mm): curves sampled differently give many near-ties.
+fn spiral(n: usize) -> Vec<f64> {
+    (0..n)
+        .flat_map(|k| {
+            let t = k as f64 / (n - 1) as f64;
+            let (s, c) = (6.0 * t).sin_cos();
+            [100.0 * (1.0 - t) * c, 100.0 * (1.0 - t) * s]
+        })
+        .collect()
+}
+
 #[test]
-fn the_packed_path_equals_the_oracle_on_a_long_retimed_curve() {
-    // 997 x 1003 points of one spiral with different samplings: many near-ties.
-    let spiral = |n: usize| -> Vec<f64> {
-        (0..n)
-            .flat_map(|k| {
-                let t = k as f64 / (n - 1) as f64;
-                let (s, c) = (6.0 * t).sin_cos();
-                [100.0 * (1.0 - t) * c, 100.0 * (1.0 - t) * s]
-            })
-            .collect()
-    };
+fn the_sweeps_equal_the_full_matrix_on_long_retimed_curves() {
+    // 997 x 1003 points (997 - 1 rows: 124 stripes of 8 and a remainder of 4).
     let (first, second) = (spiral(997), spiral(1003));
     let a = Path::new(2, &first).unwrap();
     let b = Path::new(2, &second).unwrap();
-    assert_eq!(dtw_path(a, b).unwrap(), byte_matrix_dtw_path(a, b));
+    let oracle = full_matrix_dtw(a, b);
+    assert_eq!(dtw_path(a, b).unwrap(), oracle);
+    assert_eq!(dtw_path(b, a).unwrap(), full_matrix_dtw(b, a));
+    assert_eq!(
+        dtw_distance(a, b).unwrap().to_bits(),
+        oracle.distance.to_bits()
+    );
+}
+
+#[test]
+fn identical_curves_tie_everywhere() {
+    // Every cost on the diagonal is 0 and the curve repeats points: ties at every cell.
+    let data: Vec<f64> = [0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 2.0, 2.0, 0.0, 0.0]
+        .iter()
+        .flat_map(|&x| [x, -x])
+        .collect();
+    let a = Path::new(2, &data).unwrap();
+    let alignment = dtw_path(a, a).unwrap();
+    assert_eq!(alignment, full_matrix_dtw(a, a));
+    assert_eq!(alignment.distance(), 0.0);
 }
