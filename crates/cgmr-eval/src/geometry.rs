@@ -2,23 +2,37 @@
 
 /// Below this, the squares of tiny differences may be subnormal and lose more than an ulp of
 /// their sum, so [`euclidean_distance`] switches to the scaled formula.
-const SMALLEST_ACCURATE_SUM_OF_SQUARES: f64 = f64::MIN_POSITIVE / f64::EPSILON;
+pub(crate) const SMALLEST_ACCURATE_SUM_OF_SQUARES: f64 = f64::MIN_POSITIVE / f64::EPSILON;
 
 /// Euclidean distance between two points of the same dimension, accurate for any finite
 /// coordinates: the plain sum of squares when it neither overflows nor underflows, a
 /// max-scaled sum otherwise. Infinite only if the exact distance exceeds `f64::MAX`.
 #[inline]
 pub(crate) fn euclidean_distance(p: &[f64], q: &[f64]) -> f64 {
+    let sum_sq = sum_of_squares(p, q);
+    if plain_sum_is_accurate(sum_sq) {
+        sum_sq.sqrt()
+    } else {
+        scaled_distance(p, q)
+    }
+}
+
+/// `sum_k (p_k - q_k)^2`, summed from 0 in coordinate order. The DTW cost kernels repeat
+/// these operations lane by lane, so their distances equal [`euclidean_distance`] bit for bit.
+#[inline(always)]
+pub(crate) fn sum_of_squares(p: &[f64], q: &[f64]) -> f64 {
     let mut sum_sq = 0.0;
     for (x, y) in p.iter().zip(q) {
         let d = x - y;
         sum_sq += d * d;
     }
-    if sum_sq.is_finite() && sum_sq >= SMALLEST_ACCURATE_SUM_OF_SQUARES {
-        sum_sq.sqrt()
-    } else {
-        scaled_distance(p, q)
-    }
+    sum_sq
+}
+
+/// Whether `sqrt(sum_sq)` is the accurate distance, or [`euclidean_distance`] must rescale.
+#[inline(always)]
+pub(crate) fn plain_sum_is_accurate(sum_sq: f64) -> bool {
+    sum_sq.is_finite() && sum_sq >= SMALLEST_ACCURATE_SUM_OF_SQUARES
 }
 
 #[cold]

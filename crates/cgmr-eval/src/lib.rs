@@ -7,7 +7,7 @@
 //! - The views the metrics read: [`Path`] (row-major points, validated once by
 //!   [`Path::new`]) and [`TimedPath`] (a path with its sample times). Both borrow; a rollout
 //!   is a [`cgmr_core::Trajectory`] ([`Path::of_trajectory`], [`TimedPath::of_trajectory`]).
-//! - Dynamic time warping in any dimension: [`dtw_distance`] (DTWD, two rolling rows) and
+//! - Dynamic time warping in any dimension: [`dtw_distance`] (DTWD, one rolling row) and
 //!   [`dtw_path`] (the alignment, [`DtwAlignment`], 2 bits per cell).
 //! - Per-reproduction metrics: the area after DTW ([`dtw_area`]), the swept error area of
 //!   Khansari-Zadeh & Billard ([`swept_error_area`], samples paired by time),

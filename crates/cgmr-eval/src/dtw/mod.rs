@@ -1,16 +1,17 @@
 //! Multi-dimensional dynamic time warping with Euclidean point cost: the distance alone in
-//! two rolling rows ([`dtw_distance`]) and with an optimal path ([`dtw_path`], 2 bits per
-//! cell).
+//! one rolling row ([`dtw_distance`]) and with an optimal path ([`dtw_path`], 2 bits per
+//! cell). Both sweep the cost matrix in stripes of rows (`stripe.rs`), whose costs come from
+//! dimension-specialised kernels (`cost.rs`).
 
+mod cost;
 mod path;
+mod stripe;
 
 #[cfg(test)]
 mod oracle;
 
-use std::mem;
-
 use crate::error::{EvalError, Metric};
-use crate::geometry::{euclidean_distance, quadrilateral_area};
+use crate::geometry::quadrilateral_area;
 use crate::path::{Path, finite_or_overflow, require_same_dim};
 
 pub use path::{MAX_ALIGNMENT_CELLS, dtw_path};
@@ -25,7 +26,7 @@ pub use path::{MAX_ALIGNMENT_CELLS, dtw_path};
 /// left out), and DTWD = `D(n-1, m-1)`: the plain sum, as in the LASA benchmark literature,
 /// not divided by the path length ([`DtwAlignment::distance_per_pair`] is that mean).
 ///
-/// O(n m) time and O(min(n, m)) memory (rolling rows over the shorter path).
+/// O(n m) time and O(min(n, m)) memory (a rolling row over the shorter path).
 /// Units: length (mm on LASA). Symmetric in its arguments; 0 for a curve and any re-timing
 /// of it that repeats samples.
 ///
@@ -42,72 +43,16 @@ pub use path::{MAX_ALIGNMENT_CELLS, dtw_path};
 /// the distance exceeds `f64::MAX`.
 pub fn dtw_distance(a: Path<'_>, b: Path<'_>) -> Result<f64, EvalError> {
     require_same_dim(a, b)?;
-    // Costs are symmetric, so the shorter curve can index the rolling rows.
+    // Costs are symmetric, so the shorter curve can index the rolling row.
     let (outer, inner) = if a.num_points() >= b.num_points() {
         (a, b)
     } else {
         (b, a)
     };
     let width = inner.num_points();
-    let mut previous = vec![0.0; width];
-    let mut current = vec![0.0; width];
-    // The row's costs first (independent, so they pipeline), then the serial recurrence.
-    let mut costs = vec![0.0; width];
-    for (i, p) in outer.points().enumerate() {
-        fill_costs(p, inner, &mut costs);
-        if i == 0 {
-            first_row(&costs, &mut current);
-        } else {
-            // `left` carries D(i, j-1) in a register along the row: the serial dependency.
-            let mut left = previous[0] + costs[0];
-            current[0] = left;
-            let rest = current[1..].iter_mut().zip(&costs[1..]);
-            for ((slot, cost), up) in rest.zip(previous.windows(2)) {
-                left = smaller(smaller(up[0], up[1]), left) + cost;
-                *slot = left;
-            }
-        }
-        mem::swap(&mut previous, &mut current);
-    }
-    finite_or_overflow(previous[width - 1], Metric::DtwDistance)
-}
-
-/// `D(0, j)`: the running sum of the first row's costs.
-fn first_row(costs: &[f64], row: &mut [f64]) {
-    let mut running = 0.0;
-    for (slot, cost) in row.iter_mut().zip(costs) {
-        running += cost;
-        *slot = running;
-    }
-}
-
-/// `costs[j] = ||p - inner_j||`, with the common dimensions unrolled.
-fn fill_costs(p: &[f64], inner: Path<'_>, costs: &mut [f64]) {
-    match p.len() {
-        1 => fill_costs_fixed::<1>(p, inner, costs),
-        2 => fill_costs_fixed::<2>(p, inner, costs),
-        3 => fill_costs_fixed::<3>(p, inner, costs),
-        _ => {
-            for (cost, q) in costs.iter_mut().zip(inner.points()) {
-                *cost = euclidean_distance(p, q);
-            }
-        }
-    }
-}
-
-fn fill_costs_fixed<const DIM: usize>(p: &[f64], inner: Path<'_>, costs: &mut [f64]) {
-    let mut fixed = [0.0; DIM];
-    fixed.copy_from_slice(p);
-    for (cost, q) in costs.iter_mut().zip(inner.as_slice().chunks_exact(DIM)) {
-        *cost = euclidean_distance(&fixed, q);
-    }
-}
-
-/// The smaller of two partial costs. Costs are never NaN, so this plain comparison (one
-/// `minsd`) replaces `f64::min`, whose NaN handling lengthens the recurrence's critical path.
-#[inline(always)]
-fn smaller(x: f64, y: f64) -> f64 {
-    if y < x { y } else { x }
+    let mut row = vec![0.0; width];
+    stripe::sweep(outer, inner, &mut row, &mut stripe::NoCodes);
+    finite_or_overflow(row[width - 1], Metric::DtwDistance)
 }
 
 /// An optimal DTW alignment: its distance (DTWD) and warping path, returned by [`dtw_path`].

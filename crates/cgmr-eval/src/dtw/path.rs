@@ -1,8 +1,7 @@
 //! The optimal warping path, with 2-bit back-pointers: `n m / 4` bytes for `n x m` points.
 
-use std::mem;
-
-use super::{DtwAlignment, fill_costs, first_row};
+use super::DtwAlignment;
+use super::stripe::{self, ADVANCE_FIRST, ADVANCE_SECOND, CELLS_PER_BYTE, Recorder};
 use crate::error::{EvalError, Metric};
 use crate::path::{Path, finite_or_overflow, require_same_dim};
 
@@ -11,20 +10,11 @@ use crate::path::{Path, finite_or_overflow, require_same_dim};
 /// them first, or use [`dtw_distance`](crate::dtw_distance), which needs no matrix.
 pub const MAX_ALIGNMENT_CELLS: u64 = 1 << 32;
 
-/// Back-pointer codes, 2 bits per cell. The first row and column need none: their only
-/// predecessor is fixed (the cell to the left, the cell above).
-const DIAGONAL: u8 = 0b00;
-/// From `(i-1, j)`: `a` advanced, `b` repeated.
-const ADVANCE_FIRST: u8 = 0b01;
-/// From `(i, j-1)`: `b` advanced, `a` repeated (bit 1 wins over bit 0, see the encoder).
-const ADVANCE_SECOND: u8 = 0b10;
-const CELLS_PER_BYTE: usize = 4;
-
 /// An optimal DTW alignment between `a` and `b`: the distance of
 /// [`dtw_distance`](crate::dtw_distance) and a warping path achieving it.
 ///
 /// O(n m) time; memory `n * ceil(m / 4)` bytes of back-pointers (2 bits per cell) plus
-/// O(m) for the rows and O(n + m) for the path: 2.5 MB for 10^4 x 10^3 points.
+/// O(m) for the row and O(n + m) for the path: 2.5 MB for 10^4 x 10^3 points.
 ///
 /// Among equally good predecessors the path prefers the diagonal step, then advancing `a`
 /// only, then advancing `b` only, so it is deterministic.
@@ -50,40 +40,14 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
     pointers.try_reserve_exact(total).map_err(|_| too_large())?;
     pointers.resize(total, 0);
 
-    let mut previous = vec![0.0; m];
-    let mut current = vec![0.0; m];
-    let mut costs = vec![0.0; m];
-    let mut codes = vec![DIAGONAL; m];
-    // The same operations as dtw_distance, so the two distances agree.
-    for ((i, p), row_pointers) in a
-        .points()
-        .enumerate()
-        .zip(pointers.chunks_exact_mut(row_bytes))
-    {
-        fill_costs(p, b, &mut costs);
-        if i == 0 {
-            first_row(&costs, &mut current);
-        } else {
-            let mut left = previous[0] + costs[0];
-            current[0] = left;
-            let rest = current[1..]
-                .iter_mut()
-                .zip(&costs[1..])
-                .zip(&mut codes[1..]);
-            for (((slot, cost), code), up) in rest.zip(previous.windows(2)) {
-                // Branch-free selection: ties prefer the diagonal, then advancing `a`.
-                let advance_first = up[1] < up[0];
-                let best_above = if advance_first { up[1] } else { up[0] };
-                let advance_second = left < best_above;
-                left = if advance_second { left } else { best_above } + cost;
-                *slot = left;
-                *code = u8::from(advance_first) | (u8::from(advance_second) << 1);
-            }
-            pack(&codes, row_pointers);
-        }
-        mem::swap(&mut previous, &mut current);
-    }
-    let distance = finite_or_overflow(previous[m - 1], Metric::DtwDistance)?;
+    let mut row = vec![0.0; m];
+    let mut recorder = Packer {
+        pointers: &mut pointers,
+        row_bytes,
+    };
+    // The same sweep as dtw_distance, so the two distances agree.
+    stripe::sweep(a, b, &mut row, &mut recorder);
+    let distance = finite_or_overflow(row[m - 1], Metric::DtwDistance)?;
 
     let mut path = Vec::with_capacity(n + m - 1);
     let (mut i, mut j) = (n - 1, m - 1);
@@ -112,13 +76,19 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
     })
 }
 
-/// Packs one row's 2-bit codes, four to a byte, cell `j` at bits `2 (j % 4)`.
-fn pack(codes: &[u8], row: &mut [u8]) {
-    for (byte, four) in row.iter_mut().zip(codes.chunks(CELLS_PER_BYTE)) {
-        *byte = four
-            .iter()
-            .enumerate()
-            .fold(0, |packed, (k, code)| packed | (code << (2 * k)));
+/// Stores the sweep's packed codes in the back-pointer rows.
+struct Packer<'p> {
+    pointers: &'p mut [u8],
+    row_bytes: usize,
+}
+
+impl Recorder for Packer<'_> {
+    #[inline(always)]
+    fn bytes<const K: usize>(&mut self, first_row: usize, byte: usize, packed: [u8; K]) {
+        let rows = self.pointers[first_row * self.row_bytes..].chunks_exact_mut(self.row_bytes);
+        for (row, bits) in rows.zip(packed) {
+            row[byte] = bits;
+        }
     }
 }
 
@@ -133,11 +103,28 @@ mod tests {
 
     #[test]
     fn codes_pack_and_unpack() {
-        let codes = [0, 1, 2, 3, 3, 2, 1];
-        let mut row = [0u8; 2];
-        pack(&codes, &mut row);
-        for (j, code) in codes.iter().enumerate() {
-            assert_eq!(unpack(&row, j), *code);
+        // Rows 1 and 2 of 3 rows of 7 cells, as a stripe of 2 rows.
+        let codes = [[0, 1, 2, 3, 3, 2, 1], [3, 3, 0, 1, 2, 0, 2]];
+        let row_bytes = 2;
+        let mut pointers = [0u8; 3 * 2];
+        let mut packer = Packer {
+            pointers: &mut pointers,
+            row_bytes,
+        };
+        for byte in 0..row_bytes {
+            let pack = |row: &[u8; 7]| {
+                let four = row.iter().skip(4 * byte).take(CELLS_PER_BYTE);
+                four.enumerate()
+                    .fold(0, |bits, (t, code)| bits | (code << (2 * t)))
+            };
+            packer.bytes::<2>(1, byte, [pack(&codes[0]), pack(&codes[1])]);
+        }
+        assert_eq!(pointers[..row_bytes], [0, 0]);
+        for (k, row) in codes.iter().enumerate() {
+            let packed = &pointers[(k + 1) * row_bytes..(k + 2) * row_bytes];
+            for (j, code) in row.iter().enumerate() {
+                assert_eq!(unpack(packed, j), *code);
+            }
         }
     }
 

@@ -1,0 +1,157 @@
+//! The DTW recurrence over a stripe of `K` rows at once, column by column.
+//!
+//! Row by row, each cell waits for its left neighbour (a min and an add: the latency of
+//! the whole row). Within a stripe, cell `(k, j)` needs only `(k-1, j)` and `(k, j-1)`, so
+//! the `K` rows form `K` dependency chains that the processor overlaps, one column apart.
+//! Each cell still gets `min(D(i-1, j-1), D(i-1, j), D(i, j-1)) + cost` with the same
+//! comparisons in the same order, so the values and tie-breaks are those of a row-by-row
+//! evaluation.
+
+use super::cost::StripeCosts;
+use crate::path::Path;
+
+/// Rows per stripe: enough independent chains to hide the min + add latency.
+pub(super) const STRIPE: usize = 4;
+
+/// Where a cell's best predecessor is, 2 bits: bit 0 set if `D(i-1, j) < D(i-1, j-1)`
+/// (advance the first curve), bit 1 if `D(i, j-1)` is smaller still (advance the second).
+/// Ties therefore prefer the diagonal, then advancing the first curve.
+pub(super) const DIAGONAL: u8 = 0b00;
+pub(super) const ADVANCE_FIRST: u8 = 0b01;
+pub(super) const ADVANCE_SECOND: u8 = 0b10;
+/// Codes per byte of back-pointers.
+pub(super) const CELLS_PER_BYTE: usize = 4;
+
+/// What a sweep does with the back-pointer codes.
+pub(super) trait Recorder {
+    /// Byte `byte` of the packed codes of the `K` rows from `first_row` on: cell `j` at
+    /// bits `2 (j % 4)` of byte `j / 4`, row `k` of the stripe in `packed[k]`.
+    fn bytes<const K: usize>(&mut self, first_row: usize, byte: usize, packed: [u8; K]);
+}
+
+/// The distance alone: no codes kept (the compiler removes their computation).
+pub(super) struct NoCodes;
+
+impl Recorder for NoCodes {
+    #[inline(always)]
+    fn bytes<const K: usize>(&mut self, _: usize, _: usize, _: [u8; K]) {}
+}
+
+/// Runs the recurrence over every point of `outer` (rows) against `inner` (columns),
+/// leaving `D(n-1, .)` in `row` (`inner.num_points()` values).
+pub(super) fn sweep(
+    outer: Path<'_>,
+    inner: Path<'_>,
+    row: &mut [f64],
+    recorder: &mut impl Recorder,
+) {
+    match inner.dim() {
+        1 => sweep_fixed::<1>(outer, inner, row, recorder),
+        2 => sweep_fixed::<2>(outer, inner, row, recorder),
+        3 => sweep_fixed::<3>(outer, inner, row, recorder),
+        _ => sweep_fixed::<0>(outer, inner, row, recorder),
+    }
+}
+
+/// [`sweep`] for points of dimension `DIM` (0: any).
+fn sweep_fixed<const DIM: usize>(
+    outer: Path<'_>,
+    inner: Path<'_>,
+    row: &mut [f64],
+    recorder: &mut impl Recorder,
+) {
+    let (first, rest) = outer.as_slice().split_at(outer.dim());
+    // D(0, j): the running sum of the first row's costs.
+    let first = StripeCosts::<1, DIM>::new(first);
+    let mut running = 0.0;
+    for (slot, q) in row.iter_mut().zip(inner.points()) {
+        running += first.column(q)[0];
+        *slot = running;
+    }
+    // Full stripes, then the at most STRIPE - 1 remaining rows in halving ones.
+    let mut next_row = 1;
+    let rest = stripes::<STRIPE, DIM>(rest, inner, row, &mut next_row, recorder);
+    let rest = stripes::<2, DIM>(rest, inner, row, &mut next_row, recorder);
+    stripes::<1, DIM>(rest, inner, row, &mut next_row, recorder);
+}
+
+/// Advances through as many stripes of `K` rows of `rows` as fit; returns the rest.
+fn stripes<'r, const K: usize, const DIM: usize>(
+    rows: &'r [f64],
+    inner: Path<'_>,
+    row: &mut [f64],
+    next_row: &mut usize,
+    recorder: &mut impl Recorder,
+) -> &'r [f64] {
+    let mut stripes = rows.chunks_exact(K * inner.dim());
+    for stripe in &mut stripes {
+        let first_row = *next_row;
+        advance(
+            &StripeCosts::<K, DIM>::new(stripe),
+            inner,
+            row,
+            |byte, packed| recorder.bytes(first_row, byte, packed),
+        );
+        *next_row += K;
+    }
+    stripes.remainder()
+}
+
+/// Advances `row` from `D(i-1, .)` to `D(i+K-1, .)`: the `K` rows of `costs` below it.
+///
+/// `record(byte, packed)` receives the packed codes of each 4 columns (see
+/// [`Recorder::bytes`]); column 0 is [`DIAGONAL`] (its only predecessor is above, fixed). A
+/// no-op `record` lets the compiler drop the codes entirely.
+#[inline(always)]
+fn advance<const K: usize, const DIM: usize>(
+    costs: &StripeCosts<'_, K, DIM>,
+    inner: Path<'_>,
+    row: &mut [f64],
+    mut record: impl FnMut(usize, [u8; K]),
+) {
+    // A constant step for fixed dimensions, so that the compiler drops the chunking.
+    let step = if DIM == 0 { inner.dim() } else { DIM };
+    let mut points = inner.as_slice().chunks_exact(step);
+    let (first_slot, rest_slots) = row.split_at_mut(1);
+    // Column 0: D(i, 0) = D(i-1, 0) + cost.
+    let mut left = [0.0; K];
+    let mut above = first_slot[0];
+    if let Some(q) = points.next() {
+        for (value, cost) in left.iter_mut().zip(costs.column(q)) {
+            above += cost;
+            *value = above;
+        }
+    }
+    // D(i-1, j-1) for the stripe's top row: the row's previous value, before it is replaced.
+    let mut diagonal_above = first_slot[0];
+    first_slot[0] = above;
+    let mut packed = [DIAGONAL; K];
+    for (j, (slot, q)) in rest_slots.iter_mut().zip(points).enumerate() {
+        let column = costs.column(q);
+        let mut above = *slot;
+        let mut diagonal = diagonal_above;
+        diagonal_above = above;
+        let shift = 2 * ((j + 1) % CELLS_PER_BYTE);
+        for ((value, cost), bits) in left.iter_mut().zip(column).zip(&mut packed) {
+            // The plain comparisons (one `minsd` each): costs are never NaN, and `f64::min`'s
+            // NaN handling would lengthen the chains.
+            let advance_first = above < diagonal;
+            let best_above = if advance_first { above } else { diagonal };
+            let advance_second = *value < best_above;
+            let best = if advance_second { *value } else { best_above } + cost;
+            *bits |= (u8::from(advance_first) | (u8::from(advance_second) << 1)) << shift;
+            diagonal = *value;
+            *value = best;
+            above = best;
+        }
+        *slot = above;
+        if shift == 2 * (CELLS_PER_BYTE - 1) {
+            record((j + 1) / CELLS_PER_BYTE, packed);
+            packed = [DIAGONAL; K];
+        }
+    }
+    let width = row.len();
+    if !width.is_multiple_of(CELLS_PER_BYTE) {
+        record(width / CELLS_PER_BYTE, packed);
+    }
+}
