@@ -30,7 +30,7 @@ fn a_path_between_ten_thousand_and_a_thousand_points_stays_small() {
     let (alignment, peak) = cgmr_testkit::peak_bytes_during(|| dtw_path(a, b).unwrap());
 
     // 2 bits per cell (2.5 MB) + one row of m f64 + the path (n + m pairs).
-    let expected = n * m.div_ceil(4) + m * 8 + (n + m) * 16;
+    let expected = (n - 1).div_ceil(4) * m + m * 8 + (n + m) * 16;
     assert!(
         peak <= expected + expected / 10,
         "peak {peak} bytes, expected about {expected}"

@@ -1,4 +1,5 @@
-//! The optimal warping path, with 2-bit back-pointers: `n m / 4` bytes for `n x m` points.
+//! The optimal warping path, with 2-bit back-pointers: about `n m / 4` bytes for `n x m`
+//! points, one byte per column for each 4 rows (the rows of a stripe of the sweep).
 
 use super::DtwAlignment;
 use super::stripe::{self, ADVANCE_FIRST, ADVANCE_SECOND, CELLS_PER_BYTE, Recorder};
@@ -13,7 +14,7 @@ pub const MAX_ALIGNMENT_CELLS: u64 = 1 << 32;
 /// An optimal DTW alignment between `a` and `b`: the distance of
 /// [`dtw_distance`](crate::dtw_distance) and a warping path achieving it.
 ///
-/// O(n m) time; memory `n * ceil(m / 4)` bytes of back-pointers (2 bits per cell) plus
+/// O(n m) time; memory `ceil((n - 1) / 4) * m` bytes of back-pointers (2 bits per cell) plus
 /// O(m) for the row and O(n + m) for the path: 2.5 MB for 10^4 x 10^3 points.
 ///
 /// Among equally good predecessors the path prefers the diagonal step, then advancing `a`
@@ -34,8 +35,11 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
     if (n as u64).saturating_mul(m as u64) > MAX_ALIGNMENT_CELLS {
         return Err(too_large());
     }
-    let row_bytes = m.div_ceil(CELLS_PER_BYTE);
-    let total = n.checked_mul(row_bytes).ok_or_else(too_large)?;
+    // Row 0 needs no codes; rows 1.. go 4 to a byte, one byte per column.
+    let total = (n - 1)
+        .div_ceil(CELLS_PER_BYTE)
+        .checked_mul(m)
+        .ok_or_else(too_large)?;
     let mut pointers: Vec<u8> = Vec::new();
     pointers.try_reserve_exact(total).map_err(|_| too_large())?;
     pointers.resize(total, 0);
@@ -43,7 +47,7 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
     let mut row = vec![0.0; m];
     let mut recorder = Packer {
         pointers: &mut pointers,
-        row_bytes,
+        width: m,
     };
     // The same sweep as dtw_distance, so the two distances agree.
     stripe::sweep(a, b, &mut row, &mut recorder);
@@ -57,7 +61,7 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
             (0, 0) => break,
             (0, _) => ADVANCE_SECOND,
             (_, 0) => ADVANCE_FIRST,
-            _ => unpack(&pointers[i * row_bytes..(i + 1) * row_bytes], j),
+            _ => code_at(&pointers, m, i, j),
         };
         if code & ADVANCE_SECOND != 0 {
             j -= 1;
@@ -76,25 +80,32 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
     })
 }
 
-/// Stores the sweep's packed codes in the back-pointer rows.
+/// Stores the sweep's codes: cell `(i, j)`, `i >= 1`, at bits `2 ((i-1) % 4)` of byte
+/// `((i-1) / 4) * width + j`. A stripe's rows share a byte; the stripes of fewer rows at the
+/// end fill its bits after one another (the sweep's stripes of 4, then 2, then 1 rows).
 struct Packer<'p> {
     pointers: &'p mut [u8],
-    row_bytes: usize,
+    width: usize,
 }
 
 impl Recorder for Packer<'_> {
     #[inline(always)]
-    fn bytes<const K: usize>(&mut self, first_row: usize, byte: usize, packed: [u8; K]) {
-        let rows = self.pointers[first_row * self.row_bytes..].chunks_exact_mut(self.row_bytes);
-        for (row, bits) in rows.zip(packed) {
-            row[byte] = bits;
-        }
+    fn column<const K: usize>(&mut self, first_row: usize, j: usize, byte: u8) {
+        let (group, offset) = cell_group(first_row);
+        // The bytes start at 0: or-ing in keeps what an earlier, narrower stripe wrote.
+        self.pointers[group * self.width + j] |= byte << (2 * offset);
     }
 }
 
-/// The code of cell `j` of a packed row.
-fn unpack(row: &[u8], j: usize) -> u8 {
-    (row[j / CELLS_PER_BYTE] >> (2 * (j % CELLS_PER_BYTE))) & 0b11
+/// The group of 4 rows of row `i >= 1`, and its place in the group.
+fn cell_group(i: usize) -> (usize, usize) {
+    ((i - 1) / CELLS_PER_BYTE, (i - 1) % CELLS_PER_BYTE)
+}
+
+/// The code of cell `(i, j)`, `i >= 1`.
+fn code_at(pointers: &[u8], width: usize, i: usize, j: usize) -> u8 {
+    let (group, offset) = cell_group(i);
+    (pointers[group * width + j] >> (2 * offset)) & 0b11
 }
 
 #[cfg(test)]
@@ -103,27 +114,35 @@ mod tests {
 
     #[test]
     fn codes_pack_and_unpack() {
-        // Rows 1 and 2 of 3 rows of 7 cells, as a stripe of 2 rows.
-        let codes = [[0, 1, 2, 3, 3, 2, 1], [3, 3, 0, 1, 2, 0, 2]];
-        let row_bytes = 2;
-        let mut pointers = [0u8; 3 * 2];
+        // Rows 1..=7 of 3 columns: a stripe of 4 rows, then one of 2, then one of 1.
+        let codes: [[u8; 3]; 7] = [
+            [0, 1, 2],
+            [3, 3, 0],
+            [1, 2, 0],
+            [2, 0, 1],
+            [1, 1, 3],
+            [2, 3, 0],
+            [3, 0, 2],
+        ];
+        let width = 3;
+        let mut pointers = [0u8; 2 * 3];
         let mut packer = Packer {
             pointers: &mut pointers,
-            row_bytes,
+            width,
         };
-        for byte in 0..row_bytes {
-            let pack = |row: &[u8; 7]| {
-                let four = row.iter().skip(4 * byte).take(CELLS_PER_BYTE);
-                four.enumerate()
-                    .fold(0, |bits, (t, code)| bits | (code << (2 * t)))
-            };
-            packer.bytes::<2>(1, byte, [pack(&codes[0]), pack(&codes[1])]);
+        let byte = |rows: &[[u8; 3]], j: usize| {
+            rows.iter()
+                .enumerate()
+                .fold(0, |bits, (k, row)| bits | (row[j] << (2 * k)))
+        };
+        for j in 0..width {
+            packer.column::<4>(1, j, byte(&codes[0..4], j));
+            packer.column::<2>(5, j, byte(&codes[4..6], j));
+            packer.column::<1>(7, j, byte(&codes[6..7], j));
         }
-        assert_eq!(pointers[..row_bytes], [0, 0]);
-        for (k, row) in codes.iter().enumerate() {
-            let packed = &pointers[(k + 1) * row_bytes..(k + 2) * row_bytes];
+        for (i, row) in (1..).zip(&codes) {
             for (j, code) in row.iter().enumerate() {
-                assert_eq!(unpack(packed, j), *code);
+                assert_eq!(code_at(&pointers, width, i, j), *code, "({i}, {j})");
             }
         }
     }

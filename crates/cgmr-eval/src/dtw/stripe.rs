@@ -15,18 +15,18 @@ pub(super) const STRIPE: usize = 4;
 
 /// Where a cell's best predecessor is, 2 bits: bit 0 set if `D(i-1, j) < D(i-1, j-1)`
 /// (advance the first curve), bit 1 if `D(i, j-1)` is smaller still (advance the second).
-/// Ties therefore prefer the diagonal, then advancing the first curve.
-pub(super) const DIAGONAL: u8 = 0b00;
+/// Neither bit: the diagonal. Ties therefore prefer the diagonal, then advancing the first
+/// curve.
 pub(super) const ADVANCE_FIRST: u8 = 0b01;
 pub(super) const ADVANCE_SECOND: u8 = 0b10;
-/// Codes per byte of back-pointers.
+/// Codes per byte of back-pointers (and the most rows in a stripe).
 pub(super) const CELLS_PER_BYTE: usize = 4;
 
 /// What a sweep does with the back-pointer codes.
 pub(super) trait Recorder {
-    /// Byte `byte` of the packed codes of the `K` rows from `first_row` on: cell `j` at
-    /// bits `2 (j % 4)` of byte `j / 4`, row `k` of the stripe in `packed[k]`.
-    fn bytes<const K: usize>(&mut self, first_row: usize, byte: usize, packed: [u8; K]);
+    /// The codes of column `j >= 1` of the `K <= 4` rows from `first_row` on: row
+    /// `first_row + k` at bits `2k` of `byte`.
+    fn column<const K: usize>(&mut self, first_row: usize, j: usize, byte: u8);
 }
 
 /// The distance alone: no codes kept (the compiler removes their computation).
@@ -34,7 +34,7 @@ pub(super) struct NoCodes;
 
 impl Recorder for NoCodes {
     #[inline(always)]
-    fn bytes<const K: usize>(&mut self, _: usize, _: usize, _: [u8; K]) {}
+    fn column<const K: usize>(&mut self, _: usize, _: usize, _: u8) {}
 }
 
 /// Runs the recurrence over every point of `outer` (rows) against `inner` (columns),
@@ -90,7 +90,7 @@ fn stripes<'r, const K: usize, const DIM: usize>(
             &StripeCosts::<K, DIM>::new(stripe),
             inner,
             row,
-            |byte, packed| recorder.bytes(first_row, byte, packed),
+            |j, byte| recorder.column::<K>(first_row, j, byte),
         );
         *next_row += K;
     }
@@ -99,16 +99,17 @@ fn stripes<'r, const K: usize, const DIM: usize>(
 
 /// Advances `row` from `D(i-1, .)` to `D(i+K-1, .)`: the `K` rows of `costs` below it.
 ///
-/// `record(byte, packed)` receives the packed codes of each 4 columns (see
-/// [`Recorder::bytes`]); column 0 is [`DIAGONAL`] (its only predecessor is above, fixed). A
+/// `record(j, byte)` receives the codes of column `j >= 1`, row `k` of the stripe at bits
+/// `2k` (see [`Recorder::column`]); column 0 needs none (its only predecessor is above). A
 /// no-op `record` lets the compiler drop the codes entirely.
 #[inline(always)]
 fn advance<const K: usize, const DIM: usize>(
     costs: &StripeCosts<'_, K, DIM>,
     inner: Path<'_>,
     row: &mut [f64],
-    mut record: impl FnMut(usize, [u8; K]),
+    mut record: impl FnMut(usize, u8),
 ) {
+    const { assert!(K <= CELLS_PER_BYTE, "a column's codes fill one byte") };
     // A constant step for fixed dimensions, so that the compiler drops the chunking.
     let step = if DIM == 0 { inner.dim() } else { DIM };
     let mut points = inner.as_slice().chunks_exact(step);
@@ -125,33 +126,25 @@ fn advance<const K: usize, const DIM: usize>(
     // D(i-1, j-1) for the stripe's top row: the row's previous value, before it is replaced.
     let mut diagonal_above = first_slot[0];
     first_slot[0] = above;
-    let mut packed = [DIAGONAL; K];
     for (j, (slot, q)) in rest_slots.iter_mut().zip(points).enumerate() {
         let column = costs.column(q);
         let mut above = *slot;
         let mut diagonal = diagonal_above;
         diagonal_above = above;
-        let shift = 2 * ((j + 1) % CELLS_PER_BYTE);
-        for ((value, cost), bits) in left.iter_mut().zip(column).zip(&mut packed) {
+        let mut byte = 0;
+        for (k, (value, cost)) in left.iter_mut().zip(column).enumerate() {
             // The plain comparisons (one `minsd` each): costs are never NaN, and `f64::min`'s
             // NaN handling would lengthen the chains.
             let advance_first = above < diagonal;
             let best_above = if advance_first { above } else { diagonal };
             let advance_second = *value < best_above;
             let best = if advance_second { *value } else { best_above } + cost;
-            *bits |= (u8::from(advance_first) | (u8::from(advance_second) << 1)) << shift;
+            byte |= (u8::from(advance_first) | (u8::from(advance_second) << 1)) << (2 * k);
             diagonal = *value;
             *value = best;
             above = best;
         }
         *slot = above;
-        if shift == 2 * (CELLS_PER_BYTE - 1) {
-            record((j + 1) / CELLS_PER_BYTE, packed);
-            packed = [DIAGONAL; K];
-        }
-    }
-    let width = row.len();
-    if !width.is_multiple_of(CELLS_PER_BYTE) {
-        record(width / CELLS_PER_BYTE, packed);
+        record(j + 1, byte);
     }
 }
