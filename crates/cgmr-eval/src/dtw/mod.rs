@@ -3,6 +3,7 @@
 //! cell). Both sweep the cost matrix in stripes of rows (`stripe.rs`), whose costs come from
 //! dimension-specialised kernels (`cost.rs`).
 
+mod bound;
 mod cost;
 mod path;
 mod stripe;

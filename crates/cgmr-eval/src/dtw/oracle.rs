@@ -82,8 +82,39 @@ fn pair() -> impl Strategy<Value = (usize, Vec<f64>, Vec<f64>)> {
     })
 }
 
+/// A curve and a retimed, slightly perturbed copy of it (each point repeated 1 to 3 times,
+/// some coordinates moved by a small integer): the optimal path then stays near the
+/// diagonal, the bound is tight and most cells are skipped, with many exact ties.
+fn near_copies() -> impl Strategy<Value = (usize, Vec<f64>, Vec<f64>)> {
+    (1usize..=3, 1usize..=30).prop_flat_map(|(dim, n)| {
+        let points = prop::collection::vec(coordinate(), n * dim);
+        let retiming = prop::collection::vec((1usize..=3, -1i32..=1, 0usize..dim), n);
+        (Just(dim), points, retiming).prop_map(|(dim, a, retiming)| {
+            let mut b = Vec::new();
+            for (p, (repeats, shift, axis)) in a.chunks_exact(dim).zip(retiming) {
+                for _ in 0..repeats {
+                    b.extend_from_slice(p);
+                }
+                let last = b.len() - dim + axis;
+                b[last] += f64::from(shift);
+            }
+            (dim, a, b)
+        })
+    })
+}
+
 proptest! {
     #![proptest_config(cgmr_testkit::config(512))]
+
+    #[test]
+    fn the_sweeps_equal_the_full_matrix_on_near_copies((dim, a_data, b_data) in near_copies()) {
+        let a = Path::new(dim, &a_data).unwrap();
+        let b = Path::new(dim, &b_data).unwrap();
+        let oracle = full_matrix_dtw(a, b);
+        prop_assert_eq!(dtw_path(a, b).unwrap(), oracle.clone());
+        prop_assert_eq!(dtw_path(b, a).unwrap(), full_matrix_dtw(b, a));
+        prop_assert_eq!(dtw_distance(a, b).unwrap().to_bits(), oracle.distance.to_bits());
+    }
 
     #[test]
     fn the_sweeps_equal_the_full_matrix((dim, a_data, b_data) in pair()) {

@@ -7,6 +7,7 @@
 //! comparisons in the same order, so the values and tie-breaks are those of a row-by-row
 //! evaluation.
 
+use super::bound::greedy_path_cost;
 use super::cost::StripeCosts;
 use crate::path::Path;
 
@@ -69,32 +70,47 @@ fn sweep_fixed<const DIM: usize>(
         *slot = running;
     }
     // Full stripes, then the at most STRIPE - 1 remaining rows in halving ones.
-    let mut next_row = 1;
-    let rest = stripes::<STRIPE, DIM>(rest, inner, row, &mut next_row, recorder);
-    let rest = stripes::<2, DIM>(rest, inner, row, &mut next_row, recorder);
-    stripes::<1, DIM>(rest, inner, row, &mut next_row, recorder);
+    let mut sweep = Stripes {
+        inner,
+        bound: greedy_path_cost(outer, inner),
+        next_row: 1,
+    };
+    let rest = sweep.advance::<STRIPE, DIM>(rest, row, recorder);
+    let rest = sweep.advance::<2, DIM>(rest, row, recorder);
+    sweep.advance::<1, DIM>(rest, row, recorder);
 }
 
-/// Advances through as many stripes of `K` rows of `rows` as fit; returns the rest.
-fn stripes<'r, const K: usize, const DIM: usize>(
-    rows: &'r [f64],
-    inner: Path<'_>,
-    row: &mut [f64],
-    next_row: &mut usize,
-    recorder: &mut impl Recorder,
-) -> &'r [f64] {
-    let mut stripes = rows.chunks_exact(K * inner.dim());
-    for stripe in &mut stripes {
-        let first_row = *next_row;
-        advance(
-            &StripeCosts::<K, DIM>::new(stripe),
-            inner,
-            row,
-            |j, byte| recorder.column::<K>(first_row, j, byte),
-        );
-        *next_row += K;
+/// The state of a sweep between its stripes.
+struct Stripes<'p> {
+    inner: Path<'p>,
+    /// At least the distance: columns whose every predecessor is above it are skipped
+    /// (`bound.rs` shows why the result is unchanged).
+    bound: f64,
+    next_row: usize,
+}
+
+impl Stripes<'_> {
+    /// Advances through as many stripes of `K` rows of `rows` as fit; returns the rest.
+    fn advance<'r, const K: usize, const DIM: usize>(
+        &mut self,
+        rows: &'r [f64],
+        row: &mut [f64],
+        recorder: &mut impl Recorder,
+    ) -> &'r [f64] {
+        let mut stripes = rows.chunks_exact(K * self.inner.dim());
+        for stripe in &mut stripes {
+            let first_row = self.next_row;
+            advance(
+                &StripeCosts::<K, DIM>::new(stripe),
+                self.inner,
+                self.bound,
+                row,
+                |j, byte| recorder.column::<K>(first_row, j, byte),
+            );
+            self.next_row += K;
+        }
+        stripes.remainder()
     }
-    stripes.remainder()
 }
 
 /// Advances `row` from `D(i-1, .)` to `D(i+K-1, .)`: the `K` rows of `costs` below it.
@@ -106,6 +122,7 @@ fn stripes<'r, const K: usize, const DIM: usize>(
 fn advance<const K: usize, const DIM: usize>(
     costs: &StripeCosts<'_, K, DIM>,
     inner: Path<'_>,
+    bound: f64,
     row: &mut [f64],
     mut record: impl FnMut(usize, u8),
 ) {
@@ -127,10 +144,21 @@ fn advance<const K: usize, const DIM: usize>(
     let mut diagonal_above = first_slot[0];
     first_slot[0] = above;
     for (j, (slot, q)) in rest_slots.iter_mut().zip(points).enumerate() {
-        let column = costs.column(q);
         let mut above = *slot;
         let mut diagonal = diagonal_above;
         diagonal_above = above;
+        // Every cell of the column is at least its smallest predecessor: when that is above
+        // the bound, none of them is on an optimal path or decides one, and the costs (the
+        // square roots) are skipped. Its codes stay 0 (never read).
+        let floor = left
+            .iter()
+            .fold(smaller(above, diagonal), |m, &v| smaller(m, v));
+        if floor > bound {
+            left = [floor; K];
+            *slot = floor;
+            continue;
+        }
+        let column = costs.column(q);
         let mut byte = 0;
         for (k, (value, cost)) in left.iter_mut().zip(column).enumerate() {
             // The plain comparisons (one `minsd` each): costs are never NaN, and `f64::min`'s
@@ -147,4 +175,10 @@ fn advance<const K: usize, const DIM: usize>(
         *slot = above;
         record(j + 1, byte);
     }
+}
+
+/// The smaller of two partial sums (never NaN, so the plain comparison).
+#[inline(always)]
+fn smaller(x: f64, y: f64) -> f64 {
+    if y < x { y } else { x }
 }
