@@ -1,7 +1,8 @@
 //! Multi-dimensional dynamic time warping with Euclidean point cost: the distance alone in
 //! one rolling row ([`dtw_distance`]) and with an optimal path ([`dtw_path`], 2 bits per
 //! cell). Both sweep the cost matrix in stripes of rows (`stripe.rs`), whose costs come from
-//! dimension-specialised kernels (`cost.rs`).
+//! dimension-specialised kernels (`cost.rs`), and skip the cells that one path's cost shows
+//! cannot matter (`bound.rs`); the results are those of the textbook recurrence bit for bit.
 
 mod bound;
 mod cost;
