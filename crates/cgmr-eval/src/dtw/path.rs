@@ -1,8 +1,8 @@
-//! The optimal warping path, with 2-bit back-pointers: `n m / 4` bytes for `n x m` points.
+//! The optimal warping path, with 2-bit back-pointers: about `n m / 4` bytes for `n x m`
+//! points, one byte per column for each 4 rows (the rows of a stripe of the sweep).
 
-use std::mem;
-
-use super::{DtwAlignment, fill_costs, first_row};
+use super::DtwAlignment;
+use super::stripe::{self, ADVANCE_FIRST, ADVANCE_SECOND, CELLS_PER_BYTE, Recorder};
 use crate::error::{EvalError, Metric};
 use crate::path::{Path, finite_or_overflow, require_same_dim};
 
@@ -11,20 +11,11 @@ use crate::path::{Path, finite_or_overflow, require_same_dim};
 /// them first, or use [`dtw_distance`](crate::dtw_distance), which needs no matrix.
 pub const MAX_ALIGNMENT_CELLS: u64 = 1 << 32;
 
-/// Back-pointer codes, 2 bits per cell. The first row and column need none: their only
-/// predecessor is fixed (the cell to the left, the cell above).
-const DIAGONAL: u8 = 0b00;
-/// From `(i-1, j)`: `a` advanced, `b` repeated.
-const ADVANCE_FIRST: u8 = 0b01;
-/// From `(i, j-1)`: `b` advanced, `a` repeated (bit 1 wins over bit 0, see the encoder).
-const ADVANCE_SECOND: u8 = 0b10;
-const CELLS_PER_BYTE: usize = 4;
-
 /// An optimal DTW alignment between `a` and `b`: the distance of
 /// [`dtw_distance`](crate::dtw_distance) and a warping path achieving it.
 ///
-/// O(n m) time; memory `n * ceil(m / 4)` bytes of back-pointers (2 bits per cell) plus
-/// O(m) for the rows and O(n + m) for the path: 2.5 MB for 10^4 x 10^3 points.
+/// O(n m) time; memory `ceil((n - 1) / 4) * m` bytes of back-pointers (2 bits per cell) plus
+/// O(m) for the row and O(n + m) for the path: 2.5 MB for 10^4 x 10^3 points.
 ///
 /// Among equally good predecessors the path prefers the diagonal step, then advancing `a`
 /// only, then advancing `b` only, so it is deterministic.
@@ -44,46 +35,23 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
     if (n as u64).saturating_mul(m as u64) > MAX_ALIGNMENT_CELLS {
         return Err(too_large());
     }
-    let row_bytes = m.div_ceil(CELLS_PER_BYTE);
-    let total = n.checked_mul(row_bytes).ok_or_else(too_large)?;
+    // Row 0 needs no codes; rows 1.. go 4 to a byte, one byte per column.
+    let total = (n - 1)
+        .div_ceil(CELLS_PER_BYTE)
+        .checked_mul(m)
+        .ok_or_else(too_large)?;
     let mut pointers: Vec<u8> = Vec::new();
     pointers.try_reserve_exact(total).map_err(|_| too_large())?;
     pointers.resize(total, 0);
 
-    let mut previous = vec![0.0; m];
-    let mut current = vec![0.0; m];
-    let mut costs = vec![0.0; m];
-    let mut codes = vec![DIAGONAL; m];
-    // The same operations as dtw_distance, so the two distances agree.
-    for ((i, p), row_pointers) in a
-        .points()
-        .enumerate()
-        .zip(pointers.chunks_exact_mut(row_bytes))
-    {
-        fill_costs(p, b, &mut costs);
-        if i == 0 {
-            first_row(&costs, &mut current);
-        } else {
-            let mut left = previous[0] + costs[0];
-            current[0] = left;
-            let rest = current[1..]
-                .iter_mut()
-                .zip(&costs[1..])
-                .zip(&mut codes[1..]);
-            for (((slot, cost), code), up) in rest.zip(previous.windows(2)) {
-                // Branch-free selection: ties prefer the diagonal, then advancing `a`.
-                let advance_first = up[1] < up[0];
-                let best_above = if advance_first { up[1] } else { up[0] };
-                let advance_second = left < best_above;
-                left = if advance_second { left } else { best_above } + cost;
-                *slot = left;
-                *code = u8::from(advance_first) | (u8::from(advance_second) << 1);
-            }
-            pack(&codes, row_pointers);
-        }
-        mem::swap(&mut previous, &mut current);
-    }
-    let distance = finite_or_overflow(previous[m - 1], Metric::DtwDistance)?;
+    let mut row = vec![0.0; m];
+    let mut recorder = Packer {
+        pointers: &mut pointers,
+        width: m,
+    };
+    // The same sweep as dtw_distance, so the two distances agree.
+    stripe::sweep(a, b, &mut row, &mut recorder);
+    let distance = finite_or_overflow(row[m - 1], Metric::DtwDistance)?;
 
     let mut path = Vec::with_capacity(n + m - 1);
     let (mut i, mut j) = (n - 1, m - 1);
@@ -93,7 +61,7 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
             (0, 0) => break,
             (0, _) => ADVANCE_SECOND,
             (_, 0) => ADVANCE_FIRST,
-            _ => unpack(&pointers[i * row_bytes..(i + 1) * row_bytes], j),
+            _ => code_at(&pointers, m, i, j),
         };
         if code & ADVANCE_SECOND != 0 {
             j -= 1;
@@ -112,19 +80,32 @@ pub fn dtw_path(a: Path<'_>, b: Path<'_>) -> Result<DtwAlignment, EvalError> {
     })
 }
 
-/// Packs one row's 2-bit codes, four to a byte, cell `j` at bits `2 (j % 4)`.
-fn pack(codes: &[u8], row: &mut [u8]) {
-    for (byte, four) in row.iter_mut().zip(codes.chunks(CELLS_PER_BYTE)) {
-        *byte = four
-            .iter()
-            .enumerate()
-            .fold(0, |packed, (k, code)| packed | (code << (2 * k)));
+/// Stores the sweep's codes: cell `(i, j)`, `i >= 1`, at bits `2 ((i-1) % 4)` of byte
+/// `((i-1) / 4) * width + j`. A stripe's rows share a byte; the stripes of fewer rows at the
+/// end fill its bits after one another (the sweep's stripes of 4, then 2, then 1 rows).
+struct Packer<'p> {
+    pointers: &'p mut [u8],
+    width: usize,
+}
+
+impl Recorder for Packer<'_> {
+    #[inline(always)]
+    fn column<const K: usize>(&mut self, first_row: usize, j: usize, byte: u8) {
+        let (group, offset) = cell_group(first_row);
+        // The bytes start at 0: or-ing in keeps what an earlier, narrower stripe wrote.
+        self.pointers[group * self.width + j] |= byte << (2 * offset);
     }
 }
 
-/// The code of cell `j` of a packed row.
-fn unpack(row: &[u8], j: usize) -> u8 {
-    (row[j / CELLS_PER_BYTE] >> (2 * (j % CELLS_PER_BYTE))) & 0b11
+/// The group of 4 rows of row `i >= 1`, and its place in the group.
+fn cell_group(i: usize) -> (usize, usize) {
+    ((i - 1) / CELLS_PER_BYTE, (i - 1) % CELLS_PER_BYTE)
+}
+
+/// The code of cell `(i, j)`, `i >= 1`.
+fn code_at(pointers: &[u8], width: usize, i: usize, j: usize) -> u8 {
+    let (group, offset) = cell_group(i);
+    (pointers[group * width + j] >> (2 * offset)) & 0b11
 }
 
 #[cfg(test)]
@@ -133,11 +114,36 @@ mod tests {
 
     #[test]
     fn codes_pack_and_unpack() {
-        let codes = [0, 1, 2, 3, 3, 2, 1];
-        let mut row = [0u8; 2];
-        pack(&codes, &mut row);
-        for (j, code) in codes.iter().enumerate() {
-            assert_eq!(unpack(&row, j), *code);
+        // Rows 1..=7 of 3 columns: a stripe of 4 rows, then one of 2, then one of 1.
+        let codes: [[u8; 3]; 7] = [
+            [0, 1, 2],
+            [3, 3, 0],
+            [1, 2, 0],
+            [2, 0, 1],
+            [1, 1, 3],
+            [2, 3, 0],
+            [3, 0, 2],
+        ];
+        let width = 3;
+        let mut pointers = [0u8; 2 * 3];
+        let mut packer = Packer {
+            pointers: &mut pointers,
+            width,
+        };
+        let byte = |rows: &[[u8; 3]], j: usize| {
+            rows.iter()
+                .enumerate()
+                .fold(0, |bits, (k, row)| bits | (row[j] << (2 * k)))
+        };
+        for j in 0..width {
+            packer.column::<4>(1, j, byte(&codes[0..4], j));
+            packer.column::<2>(5, j, byte(&codes[4..6], j));
+            packer.column::<1>(7, j, byte(&codes[6..7], j));
+        }
+        for (i, row) in (1..).zip(&codes) {
+            for (j, code) in row.iter().enumerate() {
+                assert_eq!(code_at(&pointers, width, i, j), *code, "({i}, {j})");
+            }
         }
     }
 

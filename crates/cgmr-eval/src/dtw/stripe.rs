@@ -1,0 +1,184 @@
+//! The DTW recurrence over a stripe of `K` rows at once, column by column.
+//!
+//! Row by row, each cell waits for its left neighbour (a min and an add: the latency of
+//! the whole row). Within a stripe, cell `(k, j)` needs only `(k-1, j)` and `(k, j-1)`, so
+//! the `K` rows form `K` dependency chains that the processor overlaps, one column apart.
+//! Each cell still gets `min(D(i-1, j-1), D(i-1, j), D(i, j-1)) + cost` with the same
+//! comparisons in the same order, so the values and tie-breaks are those of a row-by-row
+//! evaluation.
+
+use super::bound::greedy_path_cost;
+use super::cost::StripeCosts;
+use crate::path::Path;
+
+/// Rows per stripe: enough independent chains to hide the min + add latency.
+pub(super) const STRIPE: usize = 4;
+
+/// Where a cell's best predecessor is, 2 bits: bit 0 set if `D(i-1, j) < D(i-1, j-1)`
+/// (advance the first curve), bit 1 if `D(i, j-1)` is smaller still (advance the second).
+/// Neither bit: the diagonal. Ties therefore prefer the diagonal, then advancing the first
+/// curve.
+pub(super) const ADVANCE_FIRST: u8 = 0b01;
+pub(super) const ADVANCE_SECOND: u8 = 0b10;
+/// Codes per byte of back-pointers (and the most rows in a stripe).
+pub(super) const CELLS_PER_BYTE: usize = 4;
+
+/// What a sweep does with the back-pointer codes.
+pub(super) trait Recorder {
+    /// The codes of column `j >= 1` of the `K <= 4` rows from `first_row` on: row
+    /// `first_row + k` at bits `2k` of `byte`.
+    fn column<const K: usize>(&mut self, first_row: usize, j: usize, byte: u8);
+}
+
+/// The distance alone: no codes kept (the compiler removes their computation).
+pub(super) struct NoCodes;
+
+impl Recorder for NoCodes {
+    #[inline(always)]
+    fn column<const K: usize>(&mut self, _: usize, _: usize, _: u8) {}
+}
+
+/// Runs the recurrence over every point of `outer` (rows) against `inner` (columns),
+/// leaving `D(n-1, .)` in `row` (`inner.num_points()` values).
+pub(super) fn sweep(
+    outer: Path<'_>,
+    inner: Path<'_>,
+    row: &mut [f64],
+    recorder: &mut impl Recorder,
+) {
+    match inner.dim() {
+        1 => sweep_fixed::<1>(outer, inner, row, recorder),
+        2 => sweep_fixed::<2>(outer, inner, row, recorder),
+        3 => sweep_fixed::<3>(outer, inner, row, recorder),
+        _ => sweep_fixed::<0>(outer, inner, row, recorder),
+    }
+}
+
+/// [`sweep`] for points of dimension `DIM` (0: any).
+fn sweep_fixed<const DIM: usize>(
+    outer: Path<'_>,
+    inner: Path<'_>,
+    row: &mut [f64],
+    recorder: &mut impl Recorder,
+) {
+    let (first, rest) = outer.as_slice().split_at(outer.dim());
+    // D(0, j): the running sum of the first row's costs.
+    let first = StripeCosts::<1, DIM>::new(first);
+    let mut running = 0.0;
+    for (slot, q) in row.iter_mut().zip(inner.points()) {
+        running += first.column(q)[0];
+        *slot = running;
+    }
+    // Full stripes, then the at most STRIPE - 1 remaining rows in halving ones.
+    let mut sweep = Stripes {
+        inner,
+        bound: greedy_path_cost(outer, inner),
+        next_row: 1,
+    };
+    let rest = sweep.advance::<STRIPE, DIM>(rest, row, recorder);
+    let rest = sweep.advance::<2, DIM>(rest, row, recorder);
+    sweep.advance::<1, DIM>(rest, row, recorder);
+}
+
+/// The state of a sweep between its stripes.
+struct Stripes<'p> {
+    inner: Path<'p>,
+    /// At least the distance: columns whose every predecessor is above it are skipped
+    /// (`bound.rs` shows why the result is unchanged).
+    bound: f64,
+    next_row: usize,
+}
+
+impl Stripes<'_> {
+    /// Advances through as many stripes of `K` rows of `rows` as fit; returns the rest.
+    fn advance<'r, const K: usize, const DIM: usize>(
+        &mut self,
+        rows: &'r [f64],
+        row: &mut [f64],
+        recorder: &mut impl Recorder,
+    ) -> &'r [f64] {
+        let mut stripes = rows.chunks_exact(K * self.inner.dim());
+        for stripe in &mut stripes {
+            let first_row = self.next_row;
+            advance(
+                &StripeCosts::<K, DIM>::new(stripe),
+                self.inner,
+                self.bound,
+                row,
+                |j, byte| recorder.column::<K>(first_row, j, byte),
+            );
+            self.next_row += K;
+        }
+        stripes.remainder()
+    }
+}
+
+/// Advances `row` from `D(i-1, .)` to `D(i+K-1, .)`: the `K` rows of `costs` below it.
+///
+/// `record(j, byte)` receives the codes of column `j >= 1`, row `k` of the stripe at bits
+/// `2k` (see [`Recorder::column`]); column 0 needs none (its only predecessor is above). A
+/// no-op `record` lets the compiler drop the codes entirely.
+#[inline(always)]
+fn advance<const K: usize, const DIM: usize>(
+    costs: &StripeCosts<'_, K, DIM>,
+    inner: Path<'_>,
+    bound: f64,
+    row: &mut [f64],
+    mut record: impl FnMut(usize, u8),
+) {
+    const { assert!(K <= CELLS_PER_BYTE, "a column's codes fill one byte") };
+    // A constant step for fixed dimensions, so that the compiler drops the chunking.
+    let step = if DIM == 0 { inner.dim() } else { DIM };
+    let mut points = inner.as_slice().chunks_exact(step);
+    let (first_slot, rest_slots) = row.split_at_mut(1);
+    // Column 0: D(i, 0) = D(i-1, 0) + cost.
+    let mut left = [0.0; K];
+    let mut above = first_slot[0];
+    if let Some(q) = points.next() {
+        for (value, cost) in left.iter_mut().zip(costs.column(q)) {
+            above += cost;
+            *value = above;
+        }
+    }
+    // D(i-1, j-1) for the stripe's top row: the row's previous value, before it is replaced.
+    let mut diagonal_above = first_slot[0];
+    first_slot[0] = above;
+    for (j, (slot, q)) in rest_slots.iter_mut().zip(points).enumerate() {
+        let mut above = *slot;
+        let mut diagonal = diagonal_above;
+        diagonal_above = above;
+        // Every cell of the column is at least its smallest predecessor: when that is above
+        // the bound, none of them is on an optimal path or decides one, and the costs (the
+        // square roots) are skipped. Its codes stay 0 (never read).
+        let floor = left
+            .iter()
+            .fold(smaller(above, diagonal), |m, &v| smaller(m, v));
+        if floor > bound {
+            left = [floor; K];
+            *slot = floor;
+            continue;
+        }
+        let column = costs.column(q);
+        let mut byte = 0;
+        for (k, (value, cost)) in left.iter_mut().zip(column).enumerate() {
+            // The plain comparisons (one `minsd` each): costs are never NaN, and `f64::min`'s
+            // NaN handling would lengthen the chains.
+            let advance_first = above < diagonal;
+            let best_above = if advance_first { above } else { diagonal };
+            let advance_second = *value < best_above;
+            let best = if advance_second { *value } else { best_above } + cost;
+            byte |= (u8::from(advance_first) | (u8::from(advance_second) << 1)) << (2 * k);
+            diagonal = *value;
+            *value = best;
+            above = best;
+        }
+        *slot = above;
+        record(j + 1, byte);
+    }
+}
+
+/// The smaller of two partial sums (never NaN, so the plain comparison).
+#[inline(always)]
+fn smaller(x: f64, y: f64) -> f64 {
+    if y < x { y } else { x }
+}
