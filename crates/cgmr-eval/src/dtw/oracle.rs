@@ -4,6 +4,7 @@
 
 use proptest::prelude::*;
 
+use super::bound::{corridor_path_cost, greedy_path_cost, upper_bound};
 use super::{DtwAlignment, dtw_distance, dtw_path};
 use crate::geometry::euclidean_distance;
 use crate::path::Path;
@@ -117,6 +118,25 @@ proptest! {
     }
 
     #[test]
+    fn the_bounds_are_at_least_the_distance((dim, a_data, b_data) in prop_oneof![pair(), near_copies()]) {
+        let a = Path::new(dim, &a_data).unwrap();
+        let b = Path::new(dim, &b_data).unwrap();
+        for (outer, inner) in [(a, b), (b, a)] {
+            let oracle = full_matrix_dtw(outer, inner);
+            let (corridor, greedy) = (corridor_path_cost(outer, inner), greedy_path_cost(outer, inner));
+            prop_assert!(corridor >= oracle.distance, "{} < {}", corridor, oracle.distance);
+            prop_assert!(greedy >= oracle.distance);
+            let bound = upper_bound(outer, inner);
+            prop_assert_eq!(bound.to_bits(), corridor.min(greedy).to_bits());
+            // A tight bound: every cell above the distance can be skipped, the results stay.
+            if bound == oracle.distance {
+                prop_assert_eq!(dtw_path(outer, inner).unwrap(), oracle.clone());
+                prop_assert_eq!(dtw_distance(outer, inner).unwrap().to_bits(), oracle.distance.to_bits());
+            }
+        }
+    }
+
+    #[test]
     fn the_sweeps_equal_the_full_matrix((dim, a_data, b_data) in pair()) {
         let a = Path::new(dim, &a_data).unwrap();
         let b = Path::new(dim, &b_data).unwrap();
@@ -148,6 +168,8 @@ fn the_sweeps_equal_the_full_matrix_on_long_retimed_curves() {
     let a = Path::new(2, &first).unwrap();
     let b = Path::new(2, &second).unwrap();
     let oracle = full_matrix_dtw(a, b);
+    // The corridor finds the optimal path's cost here (the bound is tight).
+    assert_eq!(corridor_path_cost(a, b), oracle.distance);
     assert_eq!(dtw_path(a, b).unwrap(), oracle);
     assert_eq!(dtw_path(b, a).unwrap(), full_matrix_dtw(b, a));
     assert_eq!(

@@ -7,7 +7,7 @@
 //! comparisons in the same order, so the values and tie-breaks are those of a row-by-row
 //! evaluation.
 
-use super::bound::greedy_path_cost;
+use super::bound::upper_bound;
 use super::cost::StripeCosts;
 use crate::path::Path;
 
@@ -69,12 +69,16 @@ fn sweep_fixed<const DIM: usize>(
         running += first.column(q)[0];
         *slot = running;
     }
-    // Full stripes, then the at most STRIPE - 1 remaining rows in halving ones.
+    let bound = upper_bound(outer, inner);
+    // Row 0's sums grow along it: its cells at most the bound are a prefix (never empty).
+    let last = row.iter().rposition(|&v| v <= bound).unwrap_or(0);
     let mut sweep = Stripes {
         inner,
-        bound: greedy_path_cost(outer, inner),
+        bound,
+        span: (0, last),
         next_row: 1,
     };
+    // Full stripes, then the at most STRIPE - 1 remaining rows in halving ones.
     let rest = sweep.advance::<STRIPE, DIM>(rest, row, recorder);
     let rest = sweep.advance::<2, DIM>(rest, row, recorder);
     sweep.advance::<1, DIM>(rest, row, recorder);
@@ -86,6 +90,9 @@ struct Stripes<'p> {
     /// At least the distance: columns whose every predecessor is above it are skipped
     /// (`bound.rs` shows why the result is unchanged).
     bound: f64,
+    /// The first and last columns of the row whose values are at most the bound (outside
+    /// them every value is above it).
+    span: (usize, usize),
     next_row: usize,
 }
 
@@ -104,6 +111,7 @@ impl Stripes<'_> {
                 &StripeCosts::<K, DIM>::new(stripe),
                 self.inner,
                 self.bound,
+                &mut self.span,
                 row,
                 |j, byte| recorder.column::<K>(first_row, j, byte),
             );
@@ -113,7 +121,10 @@ impl Stripes<'_> {
     }
 }
 
-/// Advances `row` from `D(i-1, .)` to `D(i+K-1, .)`: the `K` rows of `costs` below it.
+/// Advances `row` from `D(i-1, .)` to `D(i+K-1, .)`: the `K` rows of `costs` below it,
+/// exact where at most `bound` and above it elsewhere. Only the columns from the first one
+/// whose predecessors can be at most `bound` to the last one are visited (`span`: the
+/// previous row's first and last columns at most `bound`, updated to this stripe's).
 ///
 /// `record(j, byte)` receives the codes of column `j >= 1`, row `k` of the stripe at bits
 /// `2k` (see [`Recorder::column`]); column 0 needs none (its only predecessor is above). A
@@ -123,13 +134,16 @@ fn advance<const K: usize, const DIM: usize>(
     costs: &StripeCosts<'_, K, DIM>,
     inner: Path<'_>,
     bound: f64,
+    span: &mut (usize, usize),
     row: &mut [f64],
     mut record: impl FnMut(usize, u8),
 ) {
     const { assert!(K <= CELLS_PER_BYTE, "a column's codes fill one byte") };
     // A constant step for fixed dimensions, so that the compiler drops the chunking.
     let step = if DIM == 0 { inner.dim() } else { DIM };
-    let mut points = inner.as_slice().chunks_exact(step);
+    let inner = inner.as_slice();
+    let width = row.len();
+    let mut points = inner.chunks_exact(step);
     let (first_slot, rest_slots) = row.split_at_mut(1);
     // Column 0: D(i, 0) = D(i-1, 0) + cost.
     let mut left = [0.0; K];
@@ -143,7 +157,26 @@ fn advance<const K: usize, const DIM: usize>(
     // D(i-1, j-1) for the stripe's top row: the row's previous value, before it is replaced.
     let mut diagonal_above = first_slot[0];
     first_slot[0] = above;
-    for (j, (slot, q)) in rest_slots.iter_mut().zip(points).enumerate() {
+    // Columns before the previous row's first value at most the bound have every
+    // predecessor above it (unless column 0 is not): they keep their values (above it).
+    let (previous_first, previous_last) = *span;
+    let start = if left.iter().any(|&v| v <= bound) {
+        1
+    } else {
+        previous_first.max(1)
+    };
+    let (mut first, mut last) = if above <= bound {
+        (0, 0)
+    } else {
+        (usize::MAX, 0)
+    };
+    if start > 1 && start < width {
+        left = [f64::INFINITY; K];
+        diagonal_above = rest_slots[start - 2];
+    }
+    for j in start..width {
+        let slot = &mut rest_slots[j - 1];
+        let q = &inner[j * step..(j + 1) * step];
         let mut above = *slot;
         let mut diagonal = diagonal_above;
         diagonal_above = above;
@@ -154,6 +187,11 @@ fn advance<const K: usize, const DIM: usize>(
             .iter()
             .fold(smaller(above, diagonal), |m, &v| smaller(m, v));
         if floor > bound {
+            if j > previous_last {
+                // The previous row is above the bound from here on, and so is this column:
+                // so is the rest of the stripe, and the row keeps its values there.
+                break;
+            }
             left = [floor; K];
             *slot = floor;
             continue;
@@ -173,8 +211,13 @@ fn advance<const K: usize, const DIM: usize>(
             above = best;
         }
         *slot = above;
-        record(j + 1, byte);
+        record(j, byte);
+        if above <= bound {
+            first = first.min(j);
+            last = j;
+        }
     }
+    *span = (first, last);
 }
 
 /// The smaller of two partial sums (never NaN, so the plain comparison).
