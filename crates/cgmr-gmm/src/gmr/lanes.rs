@@ -1,7 +1,7 @@
 //! The 2-D hot path: components `LANES` at a time in structure-of-arrays blocks, so that
 //! every step (the quadratic forms, the running maximum, the `exp` of the log-sum-exp and
-//! the weighted sum of the affine maps) is an elementwise map over lanes that the compiler
-//! turns into SIMD registers, without a branch that depends on the point.
+//! the weighted sum of the affine maps) is an elementwise map over the lanes of
+//! [`F64x4`] (AVX2 registers, or plain arrays).
 //!
 //! It computes what the scalar path computes, in the same order per component; only the
 //! `exp` (the vectorised one of [`crate::simd`], relative error below `1e-15`) and the
@@ -42,28 +42,30 @@ pub(super) struct Lanes2 {
 }
 
 impl Block2 {
-    /// `ln N(x | m_x, Sigma_xx)` of each lane's component: the scalar path's operations,
-    /// in its order, none fused.
+    /// `ln N(x | m_x, Sigma_xx)`: the scalar path's operations, in its order, none fused.
+    /// `get` reads a parameter into lanes: `V::load` for the block's four components (one
+    /// point), a splat of one lane for one component (four points in the lanes). One formula
+    /// for both is what makes a batch equal the one-point path bit for bit.
     #[inline(always)]
-    fn log_density<V: F64x4>(&self, [x0, x1]: [V; 2]) -> V {
-        let d0 = x0.sub(V::load(&self.mean[0]));
-        let d1 = x1.sub(V::load(&self.mean[1]));
-        let z0 = V::load(&self.precision[0]).mul(d0);
-        let z1 = V::load(&self.precision[1])
+    fn log_density<V: F64x4>(&self, [x0, x1]: [V; 2], get: impl Fn(&[f64; LANES]) -> V) -> V {
+        let d0 = x0.sub(get(&self.mean[0]));
+        let d1 = x1.sub(get(&self.mean[1]));
+        let z0 = get(&self.precision[0]).mul(d0);
+        let z1 = get(&self.precision[1])
             .mul(d0)
-            .add(V::load(&self.precision[2]).mul(d1));
+            .add(get(&self.precision[2]).mul(d1));
         let quad = z0.mul(z0).add(z1.mul(z1));
-        V::load(&self.log_normaliser).sub(V::splat(0.5).mul(quad))
+        get(&self.log_normaliser).sub(V::splat(0.5).mul(quad))
     }
 
-    /// `A x + b` of each lane's component (`o = 2`).
+    /// `A x + b` (`o = 2`), parameters read by `get` as in [`Block2::log_density`].
     #[inline(always)]
-    fn affine<V: F64x4>(&self, [x0, x1]: [V; 2]) -> [V; 2] {
+    fn affine<V: F64x4>(&self, [x0, x1]: [V; 2], get: impl Fn(&[f64; LANES]) -> V) -> [V; 2] {
         let row = |r: usize| {
-            V::load(&self.slope[2 * r])
+            get(&self.slope[2 * r])
                 .mul(x0)
-                .add(V::load(&self.slope[2 * r + 1]).mul(x1))
-                .add(V::load(&self.offset[r]))
+                .add(get(&self.slope[2 * r + 1]).mul(x1))
+                .add(get(&self.offset[r]))
         };
         [row(0), row(1)]
     }
@@ -135,7 +137,7 @@ pub(super) fn evaluate<V: F64x4, const PREDICT: bool>(
     let (x0, x1) = (V::splat(x[0]), V::splat(x[1]));
     let mut max = V::splat(f64::NEG_INFINITY);
     for ((c, log_density), weighted) in blocks.iter().zip(log_densities).zip(weighted.iter_mut()) {
-        let value = c.log_density([x0, x1]);
+        let value = c.log_density([x0, x1], V::load);
         value.store(log_density);
         let w = V::load(&c.log_weight).add(value);
         w.store(weighted);
@@ -163,7 +165,7 @@ pub(super) fn evaluate<V: F64x4, const PREDICT: bool>(
         e.store(weighted);
         sum = sum.add(e);
         if PREDICT {
-            let [f0, f1] = c.affine([x0, x1]);
+            let [f0, f1] = c.affine([x0, x1], V::load);
             y0 = e.mul_add(f0, y0);
             y1 = e.mul_add(f1, y1);
         }
@@ -172,11 +174,10 @@ pub(super) fn evaluate<V: F64x4, const PREDICT: bool>(
     if !total.is_finite() || total <= 0.0 {
         return None;
     }
-    let inv = V::splat(1.0 / total);
-    for weighted in weighted.iter_mut() {
-        V::load(weighted).mul(inv).store(weighted);
-    }
     let inv = 1.0 / total;
+    for weighted in weighted.iter_mut() {
+        V::load(weighted).mul(V::splat(inv)).store(weighted);
+    }
     Some([lane_sum(y0.to_array()) * inv, lane_sum(y1.to_array()) * inv])
 }
 
@@ -196,30 +197,20 @@ pub(super) fn evaluate_avx2<const PREDICT: bool>(
 /// operations of [`evaluate`] with the components in turn and the points across the lanes,
 /// every component's `exp` computed (which ones matter differs from lane to lane; a
 /// component below the cut adds an exact 0 where the one-point path skips it). `terms`
-/// holds one row of log-terms per component. `None` if the log-sum-exp of any of the four
-/// points is degenerate (the caller then predicts them one by one).
+/// holds one row of log-terms per component (`K` rows). `None` if the log-sum-exp of any of
+/// the four points is degenerate (the caller then predicts them one by one).
 #[inline(always)]
 fn predict4<V: F64x4>(
     lanes: &Lanes2,
-    k_count: usize,
     x: [V; 2],
     terms: &mut [[f64; LANES]],
 ) -> Option<[[f64; LANES]; 2]> {
     let component = |k: usize| (&lanes.blocks[k / LANES], k % LANES);
-    let [x0, x1] = x;
-    let half = V::splat(0.5);
+    let splat = |l: usize| move |a: &[f64; LANES]| V::splat(a[l]);
     let mut max = V::splat(f64::NEG_INFINITY);
-    for (k, term) in terms[..k_count].iter_mut().enumerate() {
+    for (k, term) in terms.iter_mut().enumerate() {
         let (c, l) = component(k);
-        let d0 = x0.sub(V::splat(c.mean[0][l]));
-        let d1 = x1.sub(V::splat(c.mean[1][l]));
-        let z0 = V::splat(c.precision[0][l]).mul(d0);
-        let z1 = V::splat(c.precision[1][l])
-            .mul(d0)
-            .add(V::splat(c.precision[2][l]).mul(d1));
-        let quad = z0.mul(z0).add(z1.mul(z1));
-        let value = V::splat(c.log_normaliser[l]).sub(half.mul(quad));
-        let w = V::splat(c.log_weight[l]).add(value);
+        let w = splat(l)(&c.log_weight).add(c.log_density(x, splat(l)));
         w.store(term);
         max = w.max_of(max);
     }
@@ -231,18 +222,11 @@ fn predict4<V: F64x4>(
     // batch predicts each point bit for bit as `Gmr::predict` does.
     let mut sum = [V::splat(0.0); LANES];
     let mut y = [[V::splat(0.0); LANES]; 2];
-    for (k, term) in terms[..k_count].iter().enumerate() {
+    for (k, term) in terms.iter().enumerate() {
         let (c, l) = component(k);
         let e = exp_within_cut(V::load(term).sub(max), NEGLIGIBLE_LOG_RATIO);
         sum[l] = sum[l].add(e);
-        let f0 = V::splat(c.slope[0][l])
-            .mul(x0)
-            .add(V::splat(c.slope[1][l]).mul(x1))
-            .add(V::splat(c.offset[0][l]));
-        let f1 = V::splat(c.slope[2][l])
-            .mul(x0)
-            .add(V::splat(c.slope[3][l]).mul(x1))
-            .add(V::splat(c.offset[1][l]));
+        let [f0, f1] = c.affine(x, splat(l));
         y[0][l] = e.mul_add(f0, y[0][l]);
         y[1][l] = e.mul_add(f1, y[1][l]);
     }
@@ -261,10 +245,9 @@ fn predict4<V: F64x4>(
 }
 
 /// A batch prediction's arguments: `inputs` (`n x 2`) into `outputs` (`n x 2`), with
-/// `terms` one row of log-terms per component.
+/// `terms` one row of log-terms per component (`K` rows).
 pub(super) struct Batch<'a> {
     pub(super) lanes: &'a Lanes2,
-    pub(super) k_count: usize,
     pub(super) inputs: &'a [f64],
     pub(super) outputs: &'a mut [f64],
     pub(super) terms: Vec<[f64; LANES]>,
@@ -284,7 +267,7 @@ pub(super) fn predict_many<V: F64x4>(
         let out = &mut batch.outputs[g * 2 * LANES..(g + 1) * 2 * LANES];
         let coordinate = |j: usize| V::load(&std::array::from_fn(|l| points[2 * l + j]));
         let x = [coordinate(0), coordinate(1)];
-        match predict4(batch.lanes, batch.k_count, x, &mut batch.terms) {
+        match predict4(batch.lanes, x, &mut batch.terms) {
             Some(y) => {
                 for l in 0..LANES {
                     out[2 * l] = y[0][l];

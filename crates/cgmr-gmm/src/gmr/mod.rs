@@ -628,7 +628,6 @@ impl Gmr {
             // (a bounded allocation: K rows).
             let mut batch = lanes::Batch {
                 lanes: lanes2,
-                k_count: self.n_components(),
                 inputs,
                 outputs,
                 terms: vec![[0.0; lanes::LANES]; self.n_components()],

@@ -246,16 +246,8 @@ impl<M: Deref<Target = CgmrModel>> Controller<M> {
     /// tick. Does not advance anything.
     #[inline]
     pub(crate) fn held_velocity(&mut self, x: &[f64], velocity: &mut [f64]) {
-        let model = &*self.model;
-        model.gmr.evaluate(x, &mut self.scratch.gmr);
-        self.steering.combine(
-            &model.gmr,
-            &model.gains,
-            x,
-            self.held_omega,
-            self.scratch.gmr.responsibilities(),
-            velocity,
-        );
+        let (model, omega) = (&*self.model, self.held_omega);
+        model.field_then_control(&self.steering, x, velocity, &mut self.scratch, |_| omega);
     }
 
     /// The model.
