@@ -29,8 +29,10 @@ fn a_path_between_ten_thousand_and_a_thousand_points_stays_small() {
 
     let (alignment, peak) = cgmr_testkit::peak_bytes_during(|| dtw_path(a, b).unwrap());
 
-    // 2 bits per cell (2.5 MB) + one row of m f64 + the path (n + m pairs).
-    let expected = (n - 1).div_ceil(4) * m + m * 8 + (n + m) * 16;
+    // 2 bits per cell (2.5 MB) + one row of m f64 + the path (n + m pairs) + the suffix
+    // bounds (n + m f64), and while those are computed, a tree of boxes over one curve
+    // (about 2 n / 8 nodes of 3 words and 4 coordinates).
+    let expected = (n - 1).div_ceil(4) * m + m * 8 + (n + m) * 16 + (n + m) * 8 + n / 4 * 56;
     assert!(
         peak <= expected + expected / 10,
         "peak {peak} bytes, expected about {expected}"

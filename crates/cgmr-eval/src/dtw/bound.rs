@@ -5,14 +5,14 @@
 //! m-1)`. The sweep skips a stripe's column when every predecessor it would read is above
 //! `B`, and stores there that smallest predecessor (still above `B`); outside the span of
 //! columns where the row above has values at most `B` it does not visit the columns at all,
-//! and they keep the earlier rows' values (above `B`). By induction every stored value
-//! equals `E` where `E <= B`, and is above `B` where `E > B`: a comparison between a value
-//! at most `B` and one above it has the same outcome either way, and a cell whose `E` is at
-//! most `B` takes its minimum from a predecessor at most `B` (costs are non-negative and
-//! rounding is monotone). The distance `E(n-1, m-1) <= B` is therefore exact, and so are the
-//! codes the path reads: every cell on it is at most the distance. (The one code bit that
-//! can differ, "advance the first curve" next to a winning "advance the second", is never
-//! read: the second wins.)
+//! and they keep the earlier rows' values (above `B`). A skipped cell is then above `B`
+//! whatever its `E`: costs are non-negative and rounding is monotone, so a cell computed
+//! from predecessors above `B` would be above it too. Such a value never wins a comparison
+//! against a cell of the optimal path, which is at most the distance. With the suffix
+//! bounds of `suffix.rs`, which skip more cells, the argument is made there for both kinds
+//! of skip at once: the distance is exact, and so are the codes the path reads. (The one
+//! code bit that can differ, "advance the first curve" next to a winning "advance the
+//! second", is never read: the second wins.)
 //!
 //! The tighter `B`, the narrower the band of cells at most `B` around the optimal path, and
 //! the fewer cells the sweep visits. `B` is the smaller of two path costs: a greedy path's

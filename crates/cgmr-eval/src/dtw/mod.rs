@@ -2,12 +2,14 @@
 //! one rolling row ([`dtw_distance`]) and with an optimal path ([`dtw_path`], 2 bits per
 //! cell). Both sweep the cost matrix in stripes of rows (`stripe.rs`), whose costs come from
 //! dimension-specialised kernels (`cost.rs`), and skip the cells that one path's cost shows
-//! cannot matter (`bound.rs`); the results are those of the textbook recurrence bit for bit.
+//! cannot matter (`bound.rs`), and those from which any path to the end costs too much
+//! (`suffix.rs`); the results are those of the textbook recurrence bit for bit.
 
 mod bound;
 mod cost;
 mod path;
 mod stripe;
+mod suffix;
 
 #[cfg(test)]
 mod oracle;
@@ -28,7 +30,8 @@ pub use path::{MAX_ALIGNMENT_CELLS, dtw_path};
 /// left out), and DTWD = `D(n-1, m-1)`: the plain sum, as in the LASA benchmark literature,
 /// not divided by the path length ([`DtwAlignment::distance_per_pair`] is that mean).
 ///
-/// O(n m) time and O(min(n, m)) memory (a rolling row over the shorter path).
+/// O(n m) time and O(n + m) memory (a rolling row over the shorter path, and per point a
+/// lower bound on what is left to pay after it).
 /// Units: length (mm on LASA). Symmetric in its arguments; 0 for a curve and any re-timing
 /// of it that repeats samples.
 ///

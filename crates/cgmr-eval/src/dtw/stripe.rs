@@ -9,6 +9,7 @@
 
 use super::bound::upper_bound;
 use super::cost::StripeCosts;
+use super::suffix::Suffixes;
 use crate::path::Path;
 
 /// Rows per stripe: enough independent chains to hide the min + add latency.
@@ -39,7 +40,9 @@ impl Recorder for NoCodes {
 }
 
 /// Runs the recurrence over every point of `outer` (rows) against `inner` (columns),
-/// leaving `D(n-1, .)` in `row` (`inner.num_points()` values).
+/// leaving `D(n-1, m-1)` in `row[m - 1]` (`row` has `m = inner.num_points()` values; the
+/// others are those of the last row where they could matter, and above the bound or
+/// infinite elsewhere).
 pub(super) fn sweep(
     outer: Path<'_>,
     inner: Path<'_>,
@@ -75,6 +78,7 @@ fn sweep_fixed<const DIM: usize>(
     let mut sweep = Stripes {
         inner,
         bound,
+        suffixes: Suffixes::new(outer, inner, bound),
         span: (0, last),
         next_row: 1,
     };
@@ -90,6 +94,8 @@ struct Stripes<'p> {
     /// At least the distance: columns whose every predecessor is above it are skipped
     /// (`bound.rs` shows why the result is unchanged).
     bound: f64,
+    /// What a path still pays after each row and column (`suffix.rs`).
+    suffixes: Suffixes,
     /// The first and last columns of the row whose values are at most the bound (outside
     /// them every value is above it).
     span: (usize, usize),
@@ -107,10 +113,17 @@ impl Stripes<'_> {
         let mut stripes = rows.chunks_exact(K * self.inner.dim());
         for stripe in &mut stripes {
             let first_row = self.next_row;
+            // The stripe's last row has the smallest row bound of its rows.
+            let row_suffix = self.suffixes.rows[first_row + K - 1];
             advance(
                 &StripeCosts::<K, DIM>::new(stripe),
                 self.inner,
-                self.bound,
+                Limits {
+                    bound: self.bound,
+                    ceiling: self.suffixes.ceiling,
+                    row_suffix,
+                    column_suffixes: &self.suffixes.columns,
+                },
                 &mut self.span,
                 row,
                 |j, byte| recorder.column::<K>(first_row, j, byte),
@@ -121,8 +134,18 @@ impl Stripes<'_> {
     }
 }
 
+/// What decides which cells of a stripe are skipped: the bound, and the suffix bounds of
+/// `suffix.rs` (with the ceiling they are compared against).
+struct Limits<'s> {
+    bound: f64,
+    ceiling: f64,
+    row_suffix: f64,
+    column_suffixes: &'s [f64],
+}
+
 /// Advances `row` from `D(i-1, .)` to `D(i+K-1, .)`: the `K` rows of `costs` below it,
-/// exact where at most `bound` and above it elsewhere. Only the columns from the first one
+/// exact where they can matter (see `bound.rs` and `suffix.rs`), and above the bound or
+/// infinite elsewhere. Only the columns from the first one
 /// whose predecessors can be at most `bound` to the last one are visited (`span`: the
 /// previous row's first and last columns at most `bound`, updated to this stripe's).
 ///
@@ -133,12 +156,18 @@ impl Stripes<'_> {
 fn advance<const K: usize, const DIM: usize>(
     costs: &StripeCosts<'_, K, DIM>,
     inner: Path<'_>,
-    bound: f64,
+    limits: Limits<'_>,
     span: &mut (usize, usize),
     row: &mut [f64],
     mut record: impl FnMut(usize, u8),
 ) {
     const { assert!(K <= CELLS_PER_BYTE, "a column's codes fill one byte") };
+    let Limits {
+        bound,
+        ceiling,
+        row_suffix,
+        column_suffixes,
+    } = limits;
     // A constant step for fixed dimensions, so that the compiler drops the chunking.
     let step = if DIM == 0 { inner.dim() } else { DIM };
     let inner = inner.as_slice();
@@ -194,6 +223,14 @@ fn advance<const K: usize, const DIM: usize>(
             }
             left = [floor; K];
             *slot = floor;
+            continue;
+        }
+        // Every path through the column still pays at least the larger suffix bound after
+        // reaching it: when even the cheapest arrival cannot finish below the bound, none is
+        // on an optimal path, and `+inf` keeps them from deciding one.
+        if floor > ceiling - row_suffix.max(column_suffixes[j]) {
+            left = [f64::INFINITY; K];
+            *slot = f64::INFINITY;
             continue;
         }
         let column = costs.column(q);

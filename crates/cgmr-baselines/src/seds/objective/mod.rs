@@ -104,12 +104,18 @@ impl Workspace {
 /// Below this, `exp(t) < 2^-1075` (half the smallest subnormal) rounds to 0.
 const EXP_UNDERFLOW: f64 = -746.0;
 
-/// `t.exp()`, without calling it where the result is 0: most components are that far from
-/// most samples, and libm's underflow path is slow. The same value for every `t` (NaN
-/// included), checked by a test.
+/// `t.exp()`, without calling it where the result is 0 (most components are that far from
+/// most samples, and libm's underflow path is slow) or 1 (`t = 0`: the largest term of
+/// every log-sum-exp). The same value for every `t` (NaN included), checked by a test.
 #[inline(always)]
 fn exp(t: f64) -> f64 {
-    if t < EXP_UNDERFLOW { 0.0 } else { t.exp() }
+    if t < EXP_UNDERFLOW {
+        0.0
+    } else if t == 0.0 {
+        1.0
+    } else {
+        t.exp()
+    }
 }
 
 /// `z = L^-1 (x - mu)` for a component's position block (`diff` is scratch); returns
@@ -322,7 +328,8 @@ mod tests {
         }
     }
 
-    /// The shortcut of [`exp`] changes no value: libm's `exp` is 0 below the cut too.
+    /// The shortcuts of [`exp`] change no value: libm's `exp` is 0 below the cut too, and
+    /// exactly 1 at both zeros.
     #[test]
     fn exp_shortcut_is_exp() {
         let mut t = EXP_UNDERFLOW;
@@ -330,7 +337,7 @@ mod tests {
             assert_eq!(t.exp().to_bits(), 0, "exp({t})");
             t -= 1e-3;
         }
-        for t in [f64::NEG_INFINITY, -1e300, -745.0, -700.0, 0.0, 3.0] {
+        for t in [f64::NEG_INFINITY, -1e300, -745.0, -700.0, -0.0, 0.0, 3.0] {
             assert_eq!(exp(t).to_bits(), t.exp().to_bits(), "exp({t})");
         }
         assert!(exp(f64::NAN).is_nan());

@@ -6,6 +6,11 @@
 //! The general path's sums start from the empty sum, `-0.0`: `-0.0 + t` is `t`, so
 //! `s = t0 + t1` here, but a solve's first row is `(d - (-0.0)) / l`, kept as written
 //! (it turns a `-0.0` into `0.0`).
+//!
+//! On x86-64 CPUs with AVX2 the sums are compiled a second time with AVX2 enabled (a
+//! group's four lanes in one register), chosen at run time. Rust never fuses a product and
+//! a sum into an FMA on its own, so both builds compute the same bits; the bit-for-bit test
+//! runs the build the CPU picks against the general path, which is never widened.
 
 // Lane loops are the vectorised form; iterator chains would hide it.
 #![allow(clippy::needless_range_loop)]
@@ -177,6 +182,23 @@ impl SedsProblem {
     /// The likelihood's sums over the samples into `ws.acc`; returns the total
     /// log-likelihood.
     pub(super) fn likelihood_sums_planar(&self, ws: &mut Workspace) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: checked just above.
+            return unsafe { self.likelihood_sums_planar_avx2(ws) };
+        }
+        self.likelihood_sums_planar_body(ws)
+    }
+
+    /// [`Self::likelihood_sums_planar`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn likelihood_sums_planar_avx2(&self, ws: &mut Workspace) -> f64 {
+        self.likelihood_sums_planar_body(ws)
+    }
+
+    #[inline(always)]
+    fn likelihood_sums_planar_body(&self, ws: &mut Workspace) -> f64 {
         let k = ws.comps.len();
         let p = &mut ws.planar;
         p.load(&ws.comps);
@@ -234,6 +256,23 @@ impl SedsProblem {
     /// The MSE's sums over the samples into `ws.acc`; returns the sum of the squared
     /// errors.
     pub(super) fn mse_sums_planar(&self, ws: &mut Workspace) -> f64 {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: checked just above.
+            return unsafe { self.mse_sums_planar_avx2(ws) };
+        }
+        self.mse_sums_planar_body(ws)
+    }
+
+    /// [`Self::mse_sums_planar`] compiled with AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn mse_sums_planar_avx2(&self, ws: &mut Workspace) -> f64 {
+        self.mse_sums_planar_body(ws)
+    }
+
+    #[inline(always)]
+    fn mse_sums_planar_body(&self, ws: &mut Workspace) -> f64 {
         let k = ws.comps.len();
         let p = &mut ws.planar;
         p.load(&ws.comps);
