@@ -298,7 +298,19 @@ impl ClfProblem {
     /// tr M I)`), `M = L L^T` (`dJ/dL = (G + G^T) L`), the log-diagonal, the skew part
     /// (`dJ/dw_ij = G_ij - G_ji`) and the softmax.
     pub(super) fn objective(&self, theta: &[f64], gradient: Option<&mut [f64]>) -> f64 {
-        let (m, t, parts) = (self.m, triangle_len(self.m), self.parts);
+        match self.m {
+            2 => self.objective_in::<2>(theta, gradient),
+            3 => self.objective_in::<3>(theta, gradient),
+            _ => self.objective_in::<0>(theta, gradient),
+        }
+    }
+
+    /// [`Self::objective`] with the dimension `M` a constant (0: any), so that the
+    /// per-sample loops over coordinates unroll; the operations and their order are the
+    /// same, and so are the bits.
+    fn objective_in<const M: usize>(&self, theta: &[f64], gradient: Option<&mut [f64]>) -> f64 {
+        let m = if M == 0 { self.m } else { M };
+        let (t, parts) = (triangle_len(m), self.parts);
         let size = m * m;
         let (decoded, priors) = self.decode(theta);
         let mut g_p = vec![0.0; (parts + 1) * size];

@@ -3,7 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use cgmr_core::{RolloutConfig, SystemError, Tolerance};
+use cgmr_core::{RolloutConfig, SystemError, Tolerance, Trajectory};
 use cgmr_data::Demonstration;
 use cgmr_data::lasa::LasaMotion;
 use cgmr_eval::{
@@ -193,6 +193,7 @@ impl BenchConfig {
                 .map_err(|e| row_error(first)(e.into()))?
         };
         let m = demos[0].dim();
+        let mut measured = MeasuredReproductions::default();
         let mut out = JobOutput {
             learning,
             failures,
@@ -205,7 +206,7 @@ impl BenchConfig {
             // rollout, say) is recorded as a failure like one that fails to train, and the
             // run goes on; a C-GMR row that fails aborts it.
             let mut row_out = JobOutput::default();
-            let measure = |row_out: &mut JobOutput| -> Result<(), BenchError> {
+            let mut measure = |row_out: &mut JobOutput| -> Result<(), BenchError> {
                 let method = row.method;
                 let system = row.system.as_ref();
                 let mut velocity_error =
@@ -222,16 +223,11 @@ impl BenchConfig {
                     let reproduction = system
                         .reproduce(demo.start(), rollout)
                         .map_err(system_error(method))?;
-                    let record = reproduction_metrics(
-                        motion,
-                        seed,
-                        method,
-                        index,
-                        demo,
-                        &reproduction,
-                        system.target(),
-                    )
-                    .map_err(metric_error(method))?;
+                    let metrics = measured
+                        .measure(index, demo, &reproduction.trajectory, system.target())
+                        .map_err(metric_error(method))?;
+                    let record =
+                        reproduction_record(motion, seed, method, index, &reproduction, metrics);
                     row_out.reproductions.push(record);
                     if self.keep_figures && is_first_seed && figure_methods.contains(&method) {
                         figure_reproductions.push(reproduction.trajectory);
@@ -292,19 +288,69 @@ impl BenchConfig {
     }
 }
 
-/// The metrics of one reproduction against its full-resolution demonstration.
-fn reproduction_metrics(
+/// The metrics of the reproductions of one job, kept to be reused: where SEDS-II's
+/// correction never acts, its rows reproduce the GMR's trajectory bit for bit (about 460 of
+/// the 5460 reproductions of the default run), and the DTW behind the metrics is the costliest
+/// part of measuring one.
+#[derive(Default)]
+struct MeasuredReproductions {
+    done: Vec<(usize, Trajectory, Vec<f64>, ReproductionMetrics)>,
+}
+
+impl MeasuredReproductions {
+    /// [`ReproductionMetrics::measure`] of `trajectory` against demonstration `index`, or
+    /// the metrics of an earlier, bit-identical one against the same demonstration and
+    /// target.
+    fn measure(
+        &mut self,
+        index: usize,
+        demo: &Demonstration,
+        trajectory: &Trajectory,
+        target: &[f64],
+    ) -> Result<ReproductionMetrics, EvalError> {
+        let same = |(i, t, g, _): &&(usize, Trajectory, Vec<f64>, ReproductionMetrics)| {
+            *i == index && same_bits(g, target) && same_trajectory(t, trajectory)
+        };
+        if let Some((.., metrics)) = self.done.iter().find(same) {
+            return Ok(*metrics);
+        }
+        let metrics = ReproductionMetrics::measure(demo, trajectory, target)?;
+        self.done
+            .push((index, trajectory.clone(), target.to_vec(), metrics));
+        Ok(metrics)
+    }
+}
+
+/// Whether two trajectories hold the same samples, bit for bit, and end the same way.
+fn same_trajectory(a: &Trajectory, b: &Trajectory) -> bool {
+    a.dim() == b.dim()
+        && a.outcome() == b.outcome()
+        && same_bits(a.positions(), b.positions())
+        && same_bits(a.times(), b.times())
+}
+
+/// Compared from the end: rollouts from the same start share their first samples for
+/// longer than their last ones.
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .rev()
+            .zip(b.iter().rev())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// The record of one reproduction and its metrics against its full-resolution
+/// demonstration.
+fn reproduction_record(
     motion: &str,
     seed: u64,
     method: Method,
     demo_index: usize,
-    demo: &Demonstration,
     reproduction: &cgmr_core::Reproduction,
-    target: &[f64],
-) -> Result<ReproductionRecord, EvalError> {
+    metrics: ReproductionMetrics,
+) -> ReproductionRecord {
     let trajectory = &reproduction.trajectory;
-    let metrics = ReproductionMetrics::measure(demo, trajectory, target)?;
-    Ok(ReproductionRecord {
+    ReproductionRecord {
         motion: motion.to_owned(),
         seed,
         method: method.name().to_owned(),
@@ -318,7 +364,7 @@ fn reproduction_metrics(
         converged: trajectory.converged(),
         outcome: format!("{:?}", trajectory.outcome()),
         stalled: reproduction.stalled,
-    })
+    }
 }
 
 impl JobOutput {
@@ -396,6 +442,36 @@ mod tests {
             }
         ));
         assert_eq!(calls.load(std::sync::atomic::Ordering::Relaxed), 0);
+    }
+
+    #[test]
+    fn reused_metrics_are_those_of_a_bit_identical_trajectory() {
+        let demo = &synthetic_motion("Angle", 1).demos[0];
+        let rollout = |last: f64| {
+            let mut t = Trajectory::new(2, 0.1);
+            for (k, p) in demo.positions().chunks_exact(2).enumerate() {
+                t.push(k as f64 * 0.025, p);
+            }
+            t.push(10.0, &[last, 0.0]);
+            t.finish(cgmr_core::Outcome::TimeCap);
+            t
+        };
+        let target = [0.0, 0.0];
+        let mut measured = MeasuredReproductions::default();
+        let first = measured.measure(0, demo, &rollout(1.0), &target).unwrap();
+        assert_eq!(
+            measured.measure(0, demo, &rollout(1.0), &target).unwrap(),
+            first
+        );
+        assert_eq!(measured.done.len(), 1);
+        // A zero of the other sign, another demonstration or target: measured anew.
+        let (zero, negative_zero) = (rollout(0.0), rollout(-0.0));
+        assert!(!same_trajectory(&zero, &negative_zero));
+        measured.measure(0, demo, &zero, &target).unwrap();
+        measured.measure(0, demo, &negative_zero, &target).unwrap();
+        measured.measure(1, demo, &zero, &target).unwrap();
+        measured.measure(1, demo, &zero, &[1.0, 0.0]).unwrap();
+        assert_eq!(measured.done.len(), 5);
     }
 
     #[test]

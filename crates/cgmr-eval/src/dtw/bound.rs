@@ -215,33 +215,55 @@ impl Corridor {
         for i in 0..n {
             let (lo, hi) = (self.lo[i], self.hi[i]);
             current.clear();
+            // The previous row's columns (none for row 0).
+            let (above_lo, above_hi) = if i > 0 {
+                (self.lo[i - 1], self.hi[i - 1])
+            } else {
+                (1, 0)
+            };
+            let above_at = |col: usize| {
+                if col >= above_lo && col <= above_hi {
+                    previous[col - above_lo]
+                } else {
+                    f64::INFINITY
+                }
+            };
+            let mut left = f64::INFINITY;
             for j in lo..=hi {
-                // The predecessors inside the corridor: diagonal, above, left.
-                let above_at = |col: usize| {
-                    (i > 0 && col >= self.lo[i - 1] && col <= self.hi[i - 1])
-                        .then(|| previous[col - self.lo[i - 1]])
+                // The predecessors inside the corridor (`+inf` for those outside): diagonal,
+                // above, left, the first of the smallest winning.
+                let diagonal = if j > 0 {
+                    above_at(j - 1)
+                } else {
+                    f64::INFINITY
                 };
-                let diagonal = if j > 0 { above_at(j - 1) } else { None };
                 let above = above_at(j);
-                let left = (j > lo).then(|| current[j - 1 - lo]);
-                let mut best: Option<(f64, u8)> = diagonal.map(|d| (d, 0));
-                if let Some(v) = above
-                    && best.is_none_or(|(b, _)| v < b)
-                {
-                    best = Some((v, ADVANCE_FIRST));
+                let (mut start, mut code) = (diagonal, 0);
+                if above < start {
+                    (start, code) = (above, ADVANCE_FIRST);
                 }
-                if let Some(v) = left
-                    && best.is_none_or(|(b, _)| v < b)
-                {
-                    best = Some((v, ADVANCE_SECOND));
+                if left < start {
+                    (start, code) = (left, ADVANCE_SECOND);
                 }
-                let (start, code) = match best {
-                    Some(found) => found,
-                    // (0, 0), or (never) a cell with no predecessor inside.
-                    None if i == 0 && j == 0 => (0.0, 0),
-                    None => (f64::INFINITY, 0),
-                };
-                current.push(start + cost(i, j));
+                if start == f64::INFINITY {
+                    // Every predecessor inside is infinite too (sums that overflowed), or
+                    // there is none: the first one inside, so that the path stays inside.
+                    code = if j > above_lo && j - 1 <= above_hi {
+                        0
+                    } else if j >= above_lo && j <= above_hi {
+                        ADVANCE_FIRST
+                    } else if j > lo {
+                        ADVANCE_SECOND
+                    } else {
+                        // (0, 0), or (never) a cell with no predecessor inside.
+                        if i == 0 && j == 0 {
+                            start = 0.0;
+                        }
+                        0
+                    };
+                }
+                left = start + cost(i, j);
+                current.push(left);
                 if with_path {
                     codes[starts[i] + j - lo] = code;
                 }

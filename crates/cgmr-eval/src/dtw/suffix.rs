@@ -5,8 +5,8 @@
 //!
 //! A path from cell `(i, j)` to `(n-1, m-1)` visits every column after `j`, and in column
 //! `j'` it pays at least `c_j' = min_i ||a_i - b_j'||`; so it pays at least
-//! `C(j) = sum_{j' > j} c_j'`, and likewise `R(i)` over the rows after `i`. With
-//! `h = max(R(i), C(j))`, a cell whose smallest predecessor `f` has `f + h > B` (`B` the
+//! `C(j) = sum_{j' > j} c_j'`, and likewise `R(i)` over the rows after `i` (only the longer
+//! curve's are computed, the other's taken as 0). With `h = max(R(i), C(j))`, a cell whose smallest predecessor `f` has `f + h > B` (`B` the
 //! upper bound of `bound.rs`) is on no optimal path. The sweep stores `+inf` there.
 //!
 //! Why the result is unchanged: let `E` be the full sweep's values and `pi` the path its
@@ -66,9 +66,21 @@ impl Suffixes {
                 ceiling: f64::INFINITY,
             };
         }
+        // Only the longer curve's bounds (both curves' when equally long): a stall or a slow
+        // stretch, what the bounds prune, is what makes a curve longer, and the shorter
+        // curve's bounds cost as many queries against a deeper tree for little. On the LASA
+        // benchmark the rows' bounds of `dtw_path(demo, rollout)` added 6% to what the
+        // columns' prune, and cost more than that saved.
+        let bounds = |queries: Path<'_>, points: Path<'_>| {
+            if queries.num_points() >= points.num_points() {
+                suffix_sums(queries, points, 1.0 - eps)
+            } else {
+                vec![0.0; queries.num_points()]
+            }
+        };
         Suffixes {
-            rows: suffix_sums(outer, inner, 1.0 - eps),
-            columns: suffix_sums(inner, outer, 1.0 - eps),
+            rows: bounds(outer, inner),
+            columns: bounds(inner, outer),
             ceiling,
         }
     }
