@@ -294,7 +294,15 @@ impl BenchConfig {
 /// part of measuring one.
 #[derive(Default)]
 struct MeasuredReproductions {
-    done: Vec<(usize, Trajectory, Vec<f64>, ReproductionMetrics)>,
+    done: Vec<Measured>,
+}
+
+/// One measured reproduction: what decides its metrics, and them.
+struct Measured {
+    demo: usize,
+    target: Vec<f64>,
+    trajectory: Trajectory,
+    metrics: ReproductionMetrics,
 }
 
 impl MeasuredReproductions {
@@ -308,15 +316,21 @@ impl MeasuredReproductions {
         trajectory: &Trajectory,
         target: &[f64],
     ) -> Result<ReproductionMetrics, EvalError> {
-        let same = |(i, t, g, _): &&(usize, Trajectory, Vec<f64>, ReproductionMetrics)| {
-            *i == index && same_bits(g, target) && same_trajectory(t, trajectory)
-        };
-        if let Some((.., metrics)) = self.done.iter().find(same) {
-            return Ok(*metrics);
+        let earlier = self.done.iter().find(|m| {
+            m.demo == index
+                && same_bits(&m.target, target)
+                && same_trajectory(&m.trajectory, trajectory)
+        });
+        if let Some(earlier) = earlier {
+            return Ok(earlier.metrics);
         }
         let metrics = ReproductionMetrics::measure(demo, trajectory, target)?;
-        self.done
-            .push((index, trajectory.clone(), target.to_vec(), metrics));
+        self.done.push(Measured {
+            demo: index,
+            target: target.to_vec(),
+            trajectory: trajectory.clone(),
+            metrics,
+        });
         Ok(metrics)
     }
 }

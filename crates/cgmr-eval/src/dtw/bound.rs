@@ -221,23 +221,22 @@ impl Corridor {
             } else {
                 (1, 0)
             };
-            let above_at = |col: usize| {
-                if col >= above_lo && col <= above_hi {
-                    previous[col - above_lo]
-                } else {
-                    f64::INFINITY
-                }
-            };
             let mut left = f64::INFINITY;
             for j in lo..=hi {
                 // The predecessors inside the corridor (`+inf` for those outside): diagonal,
                 // above, left, the first of the smallest winning.
-                let diagonal = if j > 0 {
-                    above_at(j - 1)
+                let has_diagonal = j > above_lo && j - 1 <= above_hi;
+                let has_above = j >= above_lo && j <= above_hi;
+                let diagonal = if has_diagonal {
+                    previous[j - 1 - above_lo]
                 } else {
                     f64::INFINITY
                 };
-                let above = above_at(j);
+                let above = if has_above {
+                    previous[j - above_lo]
+                } else {
+                    f64::INFINITY
+                };
                 let (mut start, mut code) = (diagonal, 0);
                 if above < start {
                     (start, code) = (above, ADVANCE_FIRST);
@@ -248,19 +247,20 @@ impl Corridor {
                 if start == f64::INFINITY {
                     // Every predecessor inside is infinite too (sums that overflowed), or
                     // there is none: the first one inside, so that the path stays inside.
-                    code = if j > above_lo && j - 1 <= above_hi {
+                    // (0, 0) has none and starts the sums; (never) another cell without one
+                    // keeps `+inf`.
+                    code = if has_diagonal {
                         0
-                    } else if j >= above_lo && j <= above_hi {
+                    } else if has_above {
                         ADVANCE_FIRST
                     } else if j > lo {
                         ADVANCE_SECOND
                     } else {
-                        // (0, 0), or (never) a cell with no predecessor inside.
-                        if i == 0 && j == 0 {
-                            start = 0.0;
-                        }
                         0
                     };
+                    if i == 0 && j == 0 {
+                        start = 0.0;
+                    }
                 }
                 left = start + cost(i, j);
                 current.push(left);
