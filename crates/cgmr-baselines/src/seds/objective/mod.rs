@@ -18,11 +18,13 @@
 //! - `likelihood.rs`, `mse.rs`: the objectives, with their sums over the samples for any
 //!   `m`;
 //! - `planar.rs`: the same sums for `m = 2`, vectorised over the components;
+//! - `exponential.rs`: their `exp`, libm's and the same four lanes at a time;
 //! - `penalty.rs`: the safeguard.
 
 // Index loops mirror the matrix formulas of the gradients; iterator chains would hide them.
 #![allow(clippy::needless_range_loop)]
 
+mod exponential;
 mod likelihood;
 mod mse;
 mod penalty;
@@ -35,6 +37,7 @@ use super::params::{CHOLESKY_FLOOR, Component, Layout, Parametrisation};
 use crate::linalg::{pack_gradient_log_diagonal, solve_lower};
 use crate::optim::SmoothObjective;
 use crate::training::TrainingSet;
+use exponential::exp;
 use penalty::condition_penalty;
 use planar::Planar;
 
@@ -98,23 +101,6 @@ impl Workspace {
                 Planar::default()
             },
         }
-    }
-}
-
-/// Below this, `exp(t) < 2^-1075` (half the smallest subnormal) rounds to 0.
-const EXP_UNDERFLOW: f64 = -746.0;
-
-/// `t.exp()`, without calling it where the result is 0 (most components are that far from
-/// most samples, and libm's underflow path is slow) or 1 (`t = 0`: the largest term of
-/// every log-sum-exp). The same value for every `t` (NaN included), checked by a test.
-#[inline(always)]
-fn exp(t: f64) -> f64 {
-    if t < EXP_UNDERFLOW {
-        0.0
-    } else if t == 0.0 {
-        1.0
-    } else {
-        t.exp()
     }
 }
 
@@ -330,19 +316,6 @@ mod tests {
 
     /// The shortcuts of [`exp`] change no value: libm's `exp` is 0 below the cut too, and
     /// exactly 1 at both zeros.
-    #[test]
-    fn exp_shortcut_is_exp() {
-        let mut t = EXP_UNDERFLOW;
-        while t > -1100.0 {
-            assert_eq!(t.exp().to_bits(), 0, "exp({t})");
-            t -= 1e-3;
-        }
-        for t in [f64::NEG_INFINITY, -1e300, -745.0, -700.0, -0.0, 0.0, 3.0] {
-            assert_eq!(exp(t).to_bits(), t.exp().to_bits(), "exp({t})");
-        }
-        assert!(exp(f64::NAN).is_nan());
-    }
-
     #[test]
     fn likelihood_gradient_matches_central_differences() {
         check_gradient(Objective::Likelihood, 3);

@@ -7,14 +7,18 @@
 //! `s = t0 + t1` here, but a solve's first row is `(d - (-0.0)) / l`, kept as written
 //! (it turns a `-0.0` into `0.0`).
 //!
-//! On x86-64 CPUs with AVX2 the sums are compiled a second time with AVX2 enabled (a
-//! group's four lanes in one register), chosen at run time. Rust never fuses a product and
-//! a sum into an FMA on its own, so both builds compute the same bits; the bit-for-bit test
-//! runs the build the CPU picks against the general path, which is never widened.
+//! On x86-64 CPUs with AVX2 and FMA the sums are compiled a second time with both enabled
+//! (a group's four lanes in one register), chosen at run time. Rust never fuses a product
+//! and a sum into an FMA on its own, so both builds compute the same bits; the one FMA the
+//! wide build writes is in its `exp` ([`exp_lanes_avx2`], four lanes at a time, libm's `exp`
+//! bit for bit on glibc). The bit-for-bit test runs the build the CPU picks against the
+//! general path, which is never widened.
 
 // Lane loops are the vectorised form; iterator chains would hide it.
 #![allow(clippy::needless_range_loop)]
 
+#[cfg(target_arch = "x86_64")]
+use super::exponential::exp_lanes_avx2;
 use super::{Accumulators, SedsProblem, Workspace, exp};
 use crate::seds::params::Component;
 
@@ -26,8 +30,8 @@ type Lanes = [f64; LANES];
 const NO_TERMS: f64 = -0.0;
 
 /// The parameters of a group: `mu`, `L`, `A`, `D` entry by entry, then the per-component
-/// constants. Lanes past the last component hold unit factors, and their results are
-/// never read.
+/// constants. Lanes past the last component hold unit factors and a log-prior of `-inf`:
+/// their weights are 0, and their other results are never read.
 #[derive(Clone, Copy, Default)]
 struct Group {
     mu0: Lanes,
@@ -69,6 +73,19 @@ struct Sums {
     noise: [Lanes; 4],
 }
 
+/// `exp` of a group's four lanes: [`exp_lanes_avx2`] in the wide build, [`exp`] lane by
+/// lane in the other.
+#[inline(always)]
+fn exp_group<const WIDE: bool>(t: Lanes) -> Lanes {
+    #[cfg(target_arch = "x86_64")]
+    if WIDE {
+        // SAFETY: `WIDE` is only set by the builds compiled with AVX2 and FMA, which run
+        // after both were detected.
+        return unsafe { exp_lanes_avx2(t) };
+    }
+    t.map(exp)
+}
+
 /// `sum + term` where `on`, else `sum` untouched (the general path skips weights of 0).
 #[inline(always)]
 fn add(on: bool, sum: &mut f64, term: f64) {
@@ -101,6 +118,8 @@ impl Planar {
             for l in 0..LANES {
                 let Some(c) = comps.get(j * LANES + l) else {
                     (g.l00[l], g.l11[l], g.d00[l], g.d11[l]) = (1.0, 1.0, 1.0, 1.0);
+                    // Weight 0: the lane's `exp` is 0 and the sums skip it.
+                    g.log_prior[l] = f64::NEG_INFINITY;
                     continue;
                 };
                 (g.mu0[l], g.mu1[l]) = (c.mu[0], c.mu[1]);
@@ -183,22 +202,23 @@ impl SedsProblem {
     /// log-likelihood.
     pub(super) fn likelihood_sums_planar(&self, ws: &mut Workspace) -> f64 {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
             // SAFETY: checked just above.
             return unsafe { self.likelihood_sums_planar_avx2(ws) };
         }
-        self.likelihood_sums_planar_body(ws)
+        self.likelihood_sums_planar_body::<false>(ws)
     }
 
-    /// [`Self::likelihood_sums_planar`] compiled with AVX2.
+    /// [`Self::likelihood_sums_planar`] compiled with AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn likelihood_sums_planar_avx2(&self, ws: &mut Workspace) -> f64 {
-        self.likelihood_sums_planar_body(ws)
+        self.likelihood_sums_planar_body::<true>(ws)
     }
 
     #[inline(always)]
-    fn likelihood_sums_planar_body(&self, ws: &mut Workspace) -> f64 {
+    fn likelihood_sums_planar_body<const WIDE: bool>(&self, ws: &mut Workspace) -> f64 {
         let k = ws.comps.len();
         let p = &mut ws.planar;
         p.load(&ws.comps);
@@ -223,15 +243,21 @@ impl SedsProblem {
                 }
             }
             let max = p.log_weights(k).fold(f64::NEG_INFINITY, f64::max);
-            let lse = max + p.log_weights(k).map(|l| exp(l - max)).sum::<f64>().ln();
+            for (t, e) in p.terms.iter().zip(&mut p.weights) {
+                *e = exp_group::<WIDE>(t.log_weight.map(|l| l - max));
+            }
+            let lse = max + p.weights.iter().flatten().take(k).sum::<f64>().ln();
             total += lse;
-            for j in 0..k {
-                let ell = p.terms[j / LANES].log_weight[j % LANES];
-                p.weights[j / LANES][j % LANES] = exp(ell - lse);
+            for (t, r) in p.terms.iter().zip(&mut p.weights) {
+                *r = exp_group::<WIDE>(t.log_weight.map(|ell| ell - lse));
             }
             let groups = p.groups.iter().zip(&p.terms).zip(&p.weights);
             for (((g, t), r), s) in groups.zip(&mut p.sums) {
                 let on = r.map(|r| r != 0.0);
+                if on == [false; LANES] {
+                    // Every sum of the group would stay as it is.
+                    continue;
+                }
                 add_position(g, t, r, &on, s);
                 let (h0, h1) = unwhiten(&g.d00, &g.d10, &g.d11, &t.w0, &t.w1);
                 for l in 0..LANES {
@@ -257,22 +283,23 @@ impl SedsProblem {
     /// errors.
     pub(super) fn mse_sums_planar(&self, ws: &mut Workspace) -> f64 {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
             // SAFETY: checked just above.
             return unsafe { self.mse_sums_planar_avx2(ws) };
         }
-        self.mse_sums_planar_body(ws)
+        self.mse_sums_planar_body::<false>(ws)
     }
 
-    /// [`Self::mse_sums_planar`] compiled with AVX2.
+    /// [`Self::mse_sums_planar`] compiled with AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     fn mse_sums_planar_avx2(&self, ws: &mut Workspace) -> f64 {
-        self.mse_sums_planar_body(ws)
+        self.mse_sums_planar_body::<true>(ws)
     }
 
     #[inline(always)]
-    fn mse_sums_planar_body(&self, ws: &mut Workspace) -> f64 {
+    fn mse_sums_planar_body<const WIDE: bool>(&self, ws: &mut Workspace) -> f64 {
         let k = ws.comps.len();
         let p = &mut ws.planar;
         p.load(&ws.comps);
@@ -289,9 +316,8 @@ impl SedsProblem {
                 }
             }
             let max = p.log_weights(k).fold(f64::NEG_INFINITY, f64::max);
-            for j in 0..k {
-                let logw = p.terms[j / LANES].log_weight[j % LANES];
-                p.weights[j / LANES][j % LANES] = exp(logw - max);
+            for (t, h) in p.terms.iter().zip(&mut p.weights) {
+                *h = exp_group::<WIDE>(t.log_weight.map(|logw| logw - max));
             }
             let sum: f64 = p.weights.iter().flatten().take(k).sum();
             let (mut f0, mut f1) = (0.0, 0.0);
@@ -308,6 +334,9 @@ impl SedsProblem {
             let groups = p.groups.iter().zip(&p.terms).zip(&p.weights);
             for (((g, t), h), s) in groups.zip(&mut p.sums) {
                 let on = h.map(|h| h != 0.0);
+                if on == [false; LANES] {
+                    continue;
+                }
                 let mut cw = [0.0; LANES];
                 for l in 0..LANES {
                     let (on, h) = (on[l], h[l]);
