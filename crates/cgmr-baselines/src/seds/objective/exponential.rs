@@ -32,12 +32,17 @@ pub(super) fn exp(t: f64) -> f64 {
 }
 
 #[cfg(target_arch = "x86_64")]
-pub(super) use wide::exp_lanes_avx2;
+pub(super) use wide::{exp_lanes_avx2, has_avx2_fma};
 
 /// The four-lane form, for x86-64.
 #[cfg(target_arch = "x86_64")]
 mod wide {
     use super::{EXP_UNDERFLOW, exp};
+
+    /// Whether this CPU runs [`exp_lanes_avx2`] (and the builds that call it).
+    pub(in crate::seds::objective) fn has_avx2_fma() -> bool {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
 
     /// `128 / ln 2`.
     const INV_LN2_N: f64 = f64::from_bits(0x40671547652b82fe);
@@ -228,10 +233,8 @@ mod tests {
     /// [`exp_lanes_avx2`] where the CPU runs it.
     #[cfg(target_arch = "x86_64")]
     fn exp_lanes(t: [f64; 4]) -> Option<[f64; 4]> {
-        let wide = std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma");
         // SAFETY: only called where the CPU has both.
-        wide.then(|| unsafe { exp_lanes_avx2(t) })
+        has_avx2_fma().then(|| unsafe { exp_lanes_avx2(t) })
     }
 
     #[test]

@@ -18,7 +18,7 @@
 #![allow(clippy::needless_range_loop)]
 
 #[cfg(target_arch = "x86_64")]
-use super::exponential::exp_lanes_avx2;
+use super::exponential::{exp_lanes_avx2, has_avx2_fma};
 use super::{Accumulators, SedsProblem, Workspace, exp};
 use crate::seds::params::Component;
 
@@ -202,8 +202,7 @@ impl SedsProblem {
     /// log-likelihood.
     pub(super) fn likelihood_sums_planar(&self, ws: &mut Workspace) -> f64 {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if has_avx2_fma() {
             // SAFETY: checked just above.
             return unsafe { self.likelihood_sums_planar_avx2(ws) };
         }
@@ -283,8 +282,7 @@ impl SedsProblem {
     /// errors.
     pub(super) fn mse_sums_planar(&self, ws: &mut Workspace) -> f64 {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if has_avx2_fma() {
             // SAFETY: checked just above.
             return unsafe { self.mse_sums_planar_avx2(ws) };
         }
