@@ -1,6 +1,6 @@
 //! Speed of the BIC sweep that model selection runs on a LASA-sized motion (one thread and
 //! two), of one GMR prediction (the velocity field at one point, vectorised and by the
-//! scalar reference path) and of a batch prediction.
+//! scalar reference path) and of a batch prediction (random points, and a plotting grid).
 //!
 //! Goals and measured figures: docs/performance.md.
 
@@ -129,6 +129,22 @@ fn gmr_predict(c: &mut Criterion) {
             gmr.predict_batch(black_box(&inputs), &mut outputs)
                 .expect("finite inputs");
             black_box(&outputs);
+        })
+    });
+    // The same mixture on a 316 x 316 grid over the points' square, row by row, as a plot
+    // samples the field: neighbouring points in each group of four.
+    let side = 316;
+    let step = 80.0 / side as f64;
+    let grid: Vec<f64> = (0..side * side)
+        .flat_map(|i| [(i % side) as f64, (i / side) as f64].map(|c| -40.0 + step * c))
+        .collect();
+    let mut grid_outputs = vec![0.0; grid.len()];
+    group.throughput(criterion::Throughput::Elements((side * side) as u64));
+    group.bench_function("grid_316x316", |b| {
+        b.iter(|| {
+            gmr.predict_batch(black_box(&grid), &mut grid_outputs)
+                .expect("finite inputs");
+            black_box(&grid_outputs);
         })
     });
     group.finish();

@@ -194,9 +194,10 @@ pub(super) fn evaluate_avx2<const PREDICT: bool>(
 }
 
 /// The regression at four points at once, lane `p` holding point `p` (`o = 2`): the
-/// operations of [`evaluate`] with the components in turn and the points across the lanes,
-/// every component's `exp` computed (which ones matter differs from lane to lane; a
-/// component below the cut adds an exact 0 where the one-point path skips it). `terms`
+/// operations of [`evaluate`] with the components in turn and the points across the lanes.
+/// A component below the cut at all four points is skipped (its `exp` would be exactly 0 in
+/// every lane); one that matters at any of them is computed in all four lanes, adding an
+/// exact 0 where the one-point path skips its block. `terms`
 /// holds one row of log-terms per component (`K` rows). `None` if the log-sum-exp of any of
 /// the four points is degenerate (the caller then predicts them one by one).
 #[inline(always)]
@@ -219,16 +220,24 @@ fn predict4<V: F64x4>(
     }
     // One accumulator per position of a component in its block (`k mod LANES`), combined
     // as the one-point path combines its lanes: the same sums in the same order, so a
-    // batch predicts each point bit for bit as `Gmr::predict` does.
+    // batch predicts each point bit for bit as `Gmr::predict` does. The blocks in turn and
+    // the four positions unrolled keep the accumulators in registers.
     let mut sum = [V::splat(0.0); LANES];
     let mut y = [[V::splat(0.0); LANES]; 2];
-    for (k, term) in terms.iter().enumerate() {
-        let (c, l) = component(k);
-        let e = exp_within_cut(V::load(term).sub(max), NEGLIGIBLE_LOG_RATIO);
-        sum[l] = sum[l].add(e);
-        let [f0, f1] = c.affine(x, splat(l));
-        y[0][l] = e.mul_add(f0, y[0][l]);
-        y[1][l] = e.mul_add(f1, y[1][l]);
+    for (c, terms) in lanes.blocks.iter().zip(terms.chunks(LANES)) {
+        for (l, term) in terms.iter().enumerate() {
+            let shifted = V::load(term).sub(max);
+            // How often this holds depends on how far apart the four points are: for
+            // neighbours on a grid or a path, for most components.
+            if shifted.all_below(NEGLIGIBLE_LOG_RATIO) {
+                continue;
+            }
+            let e = exp_within_cut(shifted, NEGLIGIBLE_LOG_RATIO);
+            sum[l] = sum[l].add(e);
+            let [f0, f1] = c.affine(x, splat(l));
+            y[0][l] = e.mul_add(f0, y[0][l]);
+            y[1][l] = e.mul_add(f1, y[1][l]);
+        }
     }
     let across = |v: [V; LANES]| -> [f64; LANES] {
         let v = v.map(V::to_array);

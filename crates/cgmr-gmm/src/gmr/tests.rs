@@ -444,6 +444,35 @@ proptest! {
         }
     }
 
+    /// The batch path on neighbouring points (a path, or a row of a grid as a plot samples
+    /// the field), where the four points of a group mostly agree on which components lie
+    /// below the cut, so that the batch skips them: still the one-point path bit for bit.
+    #[test]
+    fn batch_of_neighbours_equals_one_point_path(
+        mixture in lane_mixture_strategy(),
+        start in prop::collection::vec(-4.0f64..4.0, 2),
+        step in prop::collection::vec(prop_oneof![Just(0.0), -0.1f64..0.1], 2),
+        n in 4usize..40,
+    ) {
+        let gmr = mixture.regression(2).unwrap();
+        let scale = mixture.means().iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-3);
+        let inputs: Vec<f64> = (0..n)
+            .flat_map(|i| [0, 1].map(|j| (start[j] + i as f64 * step[j]) * scale))
+            .collect();
+        for build in lane_builds(&gmr) {
+            let o = build.output_dim();
+            let mut outputs = vec![0.0; n * o];
+            build.predict_batch(&inputs, &mut outputs).unwrap();
+            let mut scratch = build.scratch();
+            let mut single = vec![0.0; o];
+            for (x, y) in inputs.chunks_exact(2).zip(outputs.chunks_exact(o)) {
+                check_lane_result(&build, x, y, &[])?;
+                build.predict(x, &mut single, &mut scratch);
+                prop_assert_eq!(y, &single[..], "batch and one-point prediction at {:?}", x);
+            }
+        }
+    }
+
     /// The batch path (four points across the lanes) against the scalar reference, and
     /// equal to the one-point path bit for bit, for batch lengths that leave a tail, with
     /// far and overflowing points mixed in.
