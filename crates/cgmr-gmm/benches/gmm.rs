@@ -43,10 +43,9 @@ fn lasa_like_motion() -> Vec<f64> {
     rows
 }
 
-/// A random, fixed-seed mixture in 4-D (2 inputs, 2 outputs) with `k` components.
-fn random_mixture(k: usize) -> GaussianMixture {
+/// A random, fixed-seed mixture in `d` dimensions with `k` components.
+fn random_mixture(k: usize, d: usize) -> GaussianMixture {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let d = 4;
     let mut weights: Vec<f64> = (0..k).map(|_| rng.random_range(0.5..1.5)).collect();
     let total: f64 = weights.iter().sum();
     weights.iter_mut().for_each(|w| *w /= total);
@@ -92,7 +91,7 @@ fn bic_sweep(c: &mut Criterion) {
 }
 
 fn gmr_predict(c: &mut Criterion) {
-    let gmr = random_mixture(10)
+    let gmr = random_mixture(10, 4)
         .regression(2)
         .expect("input blocks are positive definite");
     let mut scratch = gmr.scratch();
@@ -150,5 +149,47 @@ fn gmr_predict(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bic_sweep, gmr_predict);
+/// The same for a 3-D position and velocity (a robot's end effector): one prediction by the
+/// lane path and by the scalar reference, and a batch.
+fn gmr_predict_3d(c: &mut Criterion) {
+    let gmr = random_mixture(10, 6)
+        .regression(3)
+        .expect("input blocks are positive definite");
+    let mut scratch = gmr.scratch();
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let points: Vec<[f64; 3]> = (0..1024)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-40.0..40.0)))
+        .collect();
+    let mut out = [0.0; 3];
+    let mut i = 0;
+    c.bench_function("gmr_predict_3d_k10", |b| {
+        b.iter(|| {
+            i = (i + 1) & 1023;
+            gmr.predict(black_box(&points[i]), &mut out, &mut scratch);
+            black_box(out)
+        })
+    });
+    c.bench_function("gmr_predict_3d_k10_scalar_reference", |b| {
+        b.iter(|| {
+            i = (i + 1) & 1023;
+            gmr.predict_reference(black_box(&points[i]), &mut out, &mut scratch);
+            black_box(out)
+        })
+    });
+    let n = 100_000;
+    let inputs: Vec<f64> = (0..3 * n).map(|_| rng.random_range(-40.0..40.0)).collect();
+    let mut outputs = vec![0.0; 3 * n];
+    let mut group = c.benchmark_group("gmr_predict_batch_3d_k10");
+    group.throughput(criterion::Throughput::Elements(n as u64));
+    group.bench_function("1e5_points", |b| {
+        b.iter(|| {
+            gmr.predict_batch(black_box(&inputs), &mut outputs)
+                .expect("finite inputs");
+            black_box(&outputs);
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bic_sweep, gmr_predict, gmr_predict_3d);
 criterion_main!(benches);

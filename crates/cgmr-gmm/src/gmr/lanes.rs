@@ -1,12 +1,18 @@
-//! The 2-D hot path: components `LANES` at a time in structure-of-arrays blocks, so that
-//! every step (the quadratic forms, the running maximum, the `exp` of the log-sum-exp and
-//! the weighted sum of the affine maps) is an elementwise map over the lanes of
-//! [`F64x4`] (AVX2 registers, or plain arrays).
+//! The hot path for 2-D and 3-D inputs: components `LANES` at a time in
+//! structure-of-arrays blocks, so that every step (the quadratic forms, the running maximum,
+//! the `exp` of the log-sum-exp and the weighted sum of the affine maps) is an elementwise
+//! map over the lanes of [`F64x4`] (AVX2 registers, or plain arrays). One kernel, generic
+//! over the input dimension `M`.
 //!
 //! It computes what the scalar path computes, in the same order per component; only the
 //! `exp` (the vectorised one of [`crate::simd`], relative error below `1e-15`) and the
 //! order of the final sums differ, so the two agree to rounding (`tests.rs` checks it on
 //! random mixtures, near and far from the data).
+
+// Index loops over the lanes and coordinates, not `array::from_fn` or `map`: their closures
+// may stay out-of-line calls compiled for the baseline target, outside the AVX2 functions
+// (which made the 3-D kernel slower than the scalar path).
+#![allow(clippy::needless_range_loop)]
 
 use crate::mixture::NEGLIGIBLE_LOG_RATIO;
 #[cfg(target_arch = "x86_64")]
@@ -16,67 +22,87 @@ use crate::simd::{F64x4, exp_within_cut};
 /// Components per block; 4 lanes fill one AVX2 register (two SSE2 ones).
 pub(super) const LANES: usize = 4;
 
-/// `LANES` components of a GMR with a 2-D input, lane `l` holding component `LANES b + l`.
-/// Lanes past the last component have log-weight `-inf` and zero elsewhere: they get
-/// responsibility 0 and contribute nothing.
+/// `LANES` components of a GMR with an `M`-dimensional input, lane `l` holding component
+/// `LANES b + l`. Lanes past the last component have log-weight `-inf` and zero elsewhere:
+/// they get responsibility 0 and contribute nothing.
 #[derive(Clone, Debug, PartialEq)]
-pub(super) struct Block2 {
+pub(super) struct Block<const M: usize> {
     /// `m_x`, per coordinate.
-    mean: [[f64; LANES]; 2],
-    /// Inverse Cholesky factor of `Sigma_xx`: `p00, p10, p11`.
-    precision: [[f64; LANES]; 3],
-    /// `-(2 ln(2 pi) + ln det Sigma_xx) / 2`.
+    mean: [[f64; LANES]; M],
+    /// Inverse Cholesky factor of `Sigma_xx`, row by row (the lower triangle is used).
+    precision: [[[f64; LANES]; M]; M],
+    /// `-(M ln(2 pi) + ln det Sigma_xx) / 2`.
     log_normaliser: [f64; LANES],
     /// `ln pi`.
     log_weight: [f64; LANES],
-    /// `A` row-major when the output is 2-D too, else zero (unused).
-    slope: [[f64; LANES]; 4],
-    /// `b` when the output is 2-D, else zero (unused).
-    offset: [[f64; LANES]; 2],
+    /// `A` row by row when the output has the input's dimension, else zero (unused).
+    slope: [[[f64; LANES]; M]; M],
+    /// `b` when the output has the input's dimension, else zero (unused).
+    offset: [[f64; LANES]; M],
 }
 
-/// The blocks of a GMR with `m = 2`.
+/// The blocks of a GMR with an `M`-dimensional input.
 #[derive(Clone, Debug, PartialEq)]
-pub(super) struct Lanes2 {
-    blocks: Vec<Block2>,
+pub(super) struct Lanes<const M: usize> {
+    blocks: Vec<Block<M>>,
 }
 
-impl Block2 {
+/// The lane kernels' copy of a GMR, for the input dimensions they are built for.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) enum LaneModel {
+    /// `m = 2`.
+    Two(Lanes<2>),
+    /// `m = 3`.
+    Three(Lanes<3>),
+}
+
+impl<const M: usize> Block<M> {
     /// `ln N(x | m_x, Sigma_xx)`: the scalar path's operations, in its order, none fused.
     /// `get` reads a parameter into lanes: `V::load` for the block's four components (one
     /// point), a splat of one lane for one component (four points in the lanes). One formula
     /// for both is what makes a batch equal the one-point path bit for bit.
     #[inline(always)]
-    fn log_density<V: F64x4>(&self, [x0, x1]: [V; 2], get: impl Fn(&[f64; LANES]) -> V) -> V {
-        let d0 = x0.sub(get(&self.mean[0]));
-        let d1 = x1.sub(get(&self.mean[1]));
-        let z0 = get(&self.precision[0]).mul(d0);
-        let z1 = get(&self.precision[1])
-            .mul(d0)
-            .add(get(&self.precision[2]).mul(d1));
-        let quad = z0.mul(z0).add(z1.mul(z1));
+    fn log_density<V: F64x4>(&self, x: [V; M], get: impl Fn(&[f64; LANES]) -> V) -> V {
+        let mut d = [V::splat(0.0); M];
+        for j in 0..M {
+            d[j] = x[j].sub(get(&self.mean[j]));
+        }
+        // Each sum starts from its first term, as the scalar path's `0.0 +` it does but for
+        // the sign of a zero, which the squares remove.
+        let mut quad = V::splat(0.0);
+        for i in 0..M {
+            let row = &self.precision[i];
+            let mut z = get(&row[0]).mul(d[0]);
+            for j in 1..=i {
+                z = z.add(get(&row[j]).mul(d[j]));
+            }
+            quad = if i == 0 { z.mul(z) } else { quad.add(z.mul(z)) };
+        }
         get(&self.log_normaliser).sub(V::splat(0.5).mul(quad))
     }
 
-    /// `A x + b` (`o = 2`), parameters read by `get` as in [`Block2::log_density`].
+    /// `A x + b` (`o = M`), parameters read by `get` as in [`Block::log_density`].
     #[inline(always)]
-    fn affine<V: F64x4>(&self, [x0, x1]: [V; 2], get: impl Fn(&[f64; LANES]) -> V) -> [V; 2] {
-        let row = |r: usize| {
-            get(&self.slope[2 * r])
-                .mul(x0)
-                .add(get(&self.slope[2 * r + 1]).mul(x1))
-                .add(get(&self.offset[r]))
-        };
-        [row(0), row(1)]
+    fn affine<V: F64x4>(&self, x: [V; M], get: impl Fn(&[f64; LANES]) -> V) -> [V; M] {
+        let mut y = [V::splat(0.0); M];
+        for r in 0..M {
+            let row = &self.slope[r];
+            let mut ax = get(&row[0]).mul(x[0]);
+            for j in 1..M {
+                ax = ax.add(get(&row[j]).mul(x[j]));
+            }
+            y[r] = ax.add(get(&self.offset[r]));
+        }
+        y
     }
 
-    const EMPTY: Block2 = Block2 {
-        mean: [[0.0; LANES]; 2],
-        precision: [[0.0; LANES]; 3],
+    const EMPTY: Block<M> = Block {
+        mean: [[0.0; LANES]; M],
+        precision: [[[0.0; LANES]; M]; M],
         log_normaliser: [0.0; LANES],
         log_weight: [f64::NEG_INFINITY; LANES],
-        slope: [[0.0; LANES]; 4],
-        offset: [[0.0; LANES]; 2],
+        slope: [[[0.0; LANES]; M]; M],
+        offset: [[0.0; LANES]; M],
     };
 }
 
@@ -86,58 +112,67 @@ pub(super) fn padded(k_count: usize) -> usize {
     k_count.div_ceil(LANES) * LANES
 }
 
-/// The blocks of a GMR with `m = 2` from its flat arrays; `affine` is `(slopes, offsets)`
-/// when `o = 2`.
-pub(super) fn pack(
-    input_means: &[f64],
-    input_precision_cholesky: &[f64],
-    input_log_normalisers: &[f64],
-    log_weights: &[f64],
+/// The blocks of a GMR with an `M`-dimensional input from its flat arrays (input means,
+/// inverse Cholesky factors, log-normalisers, log-weights); `affine` is `(slopes, offsets)`
+/// when `o = M`.
+pub(super) fn pack<const M: usize>(
+    (input_means, input_precision_cholesky, input_log_normalisers, log_weights): (
+        &[f64],
+        &[f64],
+        &[f64],
+        &[f64],
+    ),
     affine: Option<(&[f64], &[f64])>,
-) -> Lanes2 {
+) -> Lanes<M> {
     let k_count = log_weights.len();
-    let mut blocks = vec![Block2::EMPTY; padded(k_count) / LANES];
+    let mut blocks = vec![Block::<M>::EMPTY; padded(k_count) / LANES];
     for k in 0..k_count {
         let (block, l) = (&mut blocks[k / LANES], k % LANES);
-        block.mean[0][l] = input_means[2 * k];
-        block.mean[1][l] = input_means[2 * k + 1];
-        let p = &input_precision_cholesky[4 * k..4 * k + 4];
-        block.precision[0][l] = p[0];
-        block.precision[1][l] = p[2];
-        block.precision[2][l] = p[3];
+        let p = &input_precision_cholesky[M * M * k..M * M * (k + 1)];
+        for i in 0..M {
+            block.mean[i][l] = input_means[M * k + i];
+            for j in 0..=i {
+                block.precision[i][j][l] = p[M * i + j];
+            }
+        }
         block.log_normaliser[l] = input_log_normalisers[k];
         block.log_weight[l] = log_weights[k];
         if let Some((slopes, offsets)) = affine {
-            for (r, row) in block.slope.iter_mut().enumerate() {
-                row[l] = slopes[4 * k + r];
+            for r in 0..M {
+                for j in 0..M {
+                    block.slope[r][j][l] = slopes[M * M * k + M * r + j];
+                }
+                block.offset[r][l] = offsets[M * k + r];
             }
-            block.offset[0][l] = offsets[2 * k];
-            block.offset[1][l] = offsets[2 * k + 1];
         }
     }
-    Lanes2 { blocks }
+    Lanes { blocks }
 }
 
 /// The responsibilities at `x` into `responsibilities` and the unweighted log-densities
 /// into `log_densities` (both `padded(K)` long), and with `PREDICT` the regression
-/// `sum_k h^k (A^k x + b^k)` (`o = 2`), summed lane by lane. `None` when the log-sum-exp is degenerate (no finite
-/// log-term, or a non-finite sum: only for points whose distances overflow), where the
-/// caller falls back to the priors as the scalar path does.
+/// `sum_k h^k (A^k x + b^k)` (`o = M`), summed lane by lane. `None` when the log-sum-exp is
+/// degenerate (no finite log-term, or a non-finite sum: only for points whose distances
+/// overflow), where the caller falls back to the priors as the scalar path does.
 #[inline(always)]
-pub(super) fn evaluate<V: F64x4, const PREDICT: bool>(
-    lanes: &Lanes2,
-    x: [f64; 2],
+pub(super) fn evaluate<V: F64x4, const M: usize, const PREDICT: bool>(
+    lanes: &Lanes<M>,
+    x: [f64; M],
     log_densities: &mut [f64],
     responsibilities: &mut [f64],
-) -> Option<[f64; 2]> {
+) -> Option<[f64; M]> {
     let blocks = &lanes.blocks[..];
     let width = blocks.len() * LANES;
     let (log_densities, _) = log_densities[..width].as_chunks_mut::<LANES>();
     let (weighted, _) = responsibilities[..width].as_chunks_mut::<LANES>();
-    let (x0, x1) = (V::splat(x[0]), V::splat(x[1]));
+    let mut lanes_x = [V::splat(0.0); M];
+    for j in 0..M {
+        lanes_x[j] = V::splat(x[j]);
+    }
+    let x = lanes_x;
     let mut max = V::splat(f64::NEG_INFINITY);
     for ((c, log_density), weighted) in blocks.iter().zip(log_densities).zip(weighted.iter_mut()) {
-        let value = c.log_density([x0, x1], V::load);
+        let value = c.log_density(x, V::load);
         value.store(log_density);
         let w = V::load(&c.log_weight).add(value);
         w.store(weighted);
@@ -152,7 +187,7 @@ pub(super) fn evaluate<V: F64x4, const PREDICT: bool>(
     }
     let shift = V::splat(max);
     let mut sum = V::splat(0.0);
-    let (mut y0, mut y1) = (V::splat(0.0), V::splat(0.0));
+    let mut y = [V::splat(0.0); M];
     for (c, weighted) in blocks.iter().zip(weighted.iter_mut()) {
         let shifted = V::load(weighted).sub(shift);
         // Along a motion, most blocks lie wholly below the cut, and the same ones from one
@@ -165,9 +200,10 @@ pub(super) fn evaluate<V: F64x4, const PREDICT: bool>(
         e.store(weighted);
         sum = sum.add(e);
         if PREDICT {
-            let [f0, f1] = c.affine([x0, x1], V::load);
-            y0 = e.mul_add(f0, y0);
-            y1 = e.mul_add(f1, y1);
+            let f = c.affine(x, V::load);
+            for (y, f) in y.iter_mut().zip(f) {
+                *y = e.mul_add(f, *y);
+            }
         }
     }
     let total = lane_sum(sum.to_array());
@@ -178,34 +214,38 @@ pub(super) fn evaluate<V: F64x4, const PREDICT: bool>(
     for weighted in weighted.iter_mut() {
         V::load(weighted).mul(V::splat(inv)).store(weighted);
     }
-    Some([lane_sum(y0.to_array()) * inv, lane_sum(y1.to_array()) * inv])
+    let mut prediction = [0.0; M];
+    for r in 0..M {
+        prediction[r] = lane_sum(y[r].to_array()) * inv;
+    }
+    Some(prediction)
 }
 
 /// [`evaluate`] compiled with AVX2 and FMA (chosen at run time, see [`crate::simd::Isa`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(super) fn evaluate_avx2<const PREDICT: bool>(
-    lanes: &Lanes2,
-    x: [f64; 2],
+pub(super) fn evaluate_avx2<const M: usize, const PREDICT: bool>(
+    lanes: &Lanes<M>,
+    x: [f64; M],
     log_densities: &mut [f64],
     responsibilities: &mut [f64],
-) -> Option<[f64; 2]> {
-    evaluate::<Avx2x4, PREDICT>(lanes, x, log_densities, responsibilities)
+) -> Option<[f64; M]> {
+    evaluate::<Avx2x4, M, PREDICT>(lanes, x, log_densities, responsibilities)
 }
 
-/// The regression at four points at once, lane `p` holding point `p` (`o = 2`): the
+/// The regression at four points at once, lane `p` holding point `p` (`o = M`): the
 /// operations of [`evaluate`] with the components in turn and the points across the lanes.
 /// A component below the cut at all four points is skipped (its `exp` would be exactly 0 in
 /// every lane); one that matters at any of them is computed in all four lanes, adding an
-/// exact 0 where the one-point path skips its block. `terms`
-/// holds one row of log-terms per component (`K` rows). `None` if the log-sum-exp of any of
-/// the four points is degenerate (the caller then predicts them one by one).
+/// exact 0 where the one-point path skips its block. `terms` holds one row of log-terms per
+/// component (`K` rows). `None` if the log-sum-exp of any of the four points is degenerate
+/// (the caller then predicts them one by one).
 #[inline(always)]
-fn predict4<V: F64x4>(
-    lanes: &Lanes2,
-    x: [V; 2],
+fn predict4<V: F64x4, const M: usize>(
+    lanes: &Lanes<M>,
+    x: [V; M],
     terms: &mut [[f64; LANES]],
-) -> Option<[[f64; LANES]; 2]> {
+) -> Option<[[f64; LANES]; M]> {
     let component = |k: usize| (&lanes.blocks[k / LANES], k % LANES);
     let splat = |l: usize| move |a: &[f64; LANES]| V::splat(a[l]);
     let mut max = V::splat(f64::NEG_INFINITY);
@@ -223,7 +263,7 @@ fn predict4<V: F64x4>(
     // batch predicts each point bit for bit as `Gmr::predict` does. The blocks in turn and
     // the four positions unrolled keep the accumulators in registers.
     let mut sum = [V::splat(0.0); LANES];
-    let mut y = [[V::splat(0.0); LANES]; 2];
+    let mut y = [[V::splat(0.0); LANES]; M];
     for (c, terms) in lanes.blocks.iter().zip(terms.chunks(LANES)) {
         for (l, term) in terms.iter().enumerate() {
             let shifted = V::load(term).sub(max);
@@ -234,29 +274,43 @@ fn predict4<V: F64x4>(
             }
             let e = exp_within_cut(shifted, NEGLIGIBLE_LOG_RATIO);
             sum[l] = sum[l].add(e);
-            let [f0, f1] = c.affine(x, splat(l));
-            y[0][l] = e.mul_add(f0, y[0][l]);
-            y[1][l] = e.mul_add(f1, y[1][l]);
+            let f = c.affine(x, splat(l));
+            for (y, f) in y.iter_mut().zip(f) {
+                y[l] = e.mul_add(f, y[l]);
+            }
         }
     }
     let across = |v: [V; LANES]| -> [f64; LANES] {
-        let v = v.map(V::to_array);
-        std::array::from_fn(|p| (v[0][p] + v[1][p]) + (v[2][p] + v[3][p]))
+        let v = [
+            v[0].to_array(),
+            v[1].to_array(),
+            v[2].to_array(),
+            v[3].to_array(),
+        ];
+        let mut out = [0.0; LANES];
+        for p in 0..LANES {
+            out[p] = (v[0][p] + v[1][p]) + (v[2][p] + v[3][p]);
+        }
+        out
     };
-    let (total, y0, y1) = (across(sum), across(y[0]), across(y[1]));
+    let total = across(sum);
     if total.iter().any(|s| !s.is_finite() || *s <= 0.0) {
         return None;
     }
-    Some([
-        std::array::from_fn(|p| y0[p] * (1.0 / total[p])),
-        std::array::from_fn(|p| y1[p] * (1.0 / total[p])),
-    ])
+    let mut prediction = [[0.0; LANES]; M];
+    for r in 0..M {
+        let y = across(y[r]);
+        for p in 0..LANES {
+            prediction[r][p] = y[p] * (1.0 / total[p]);
+        }
+    }
+    Some(prediction)
 }
 
-/// A batch prediction's arguments: `inputs` (`n x 2`) into `outputs` (`n x 2`), with
+/// A batch prediction's arguments: `inputs` (`n x M`) into `outputs` (`n x M`), with
 /// `terms` one row of log-terms per component (`K` rows).
-pub(super) struct Batch<'a> {
-    pub(super) lanes: &'a Lanes2,
+pub(super) struct Batch<'a, const M: usize> {
+    pub(super) lanes: &'a Lanes<M>,
     pub(super) inputs: &'a [f64],
     pub(super) outputs: &'a mut [f64],
     pub(super) terms: Vec<[f64; LANES]>,
@@ -266,21 +320,28 @@ pub(super) struct Batch<'a> {
 /// points it did (a multiple of four), and leaves the tail to the caller; a four-point group
 /// `predict4` declines goes to `fallback(points, outputs)`.
 #[inline(always)]
-pub(super) fn predict_many<V: F64x4>(
-    batch: &mut Batch<'_>,
+pub(super) fn predict_many<V: F64x4, const M: usize>(
+    batch: &mut Batch<'_, M>,
     mut fallback: impl FnMut(&[f64], &mut [f64]),
 ) -> usize {
-    let groups = batch.inputs.len() / (2 * LANES);
+    let groups = batch.inputs.len() / (M * LANES);
     for g in 0..groups {
-        let points = &batch.inputs[g * 2 * LANES..(g + 1) * 2 * LANES];
-        let out = &mut batch.outputs[g * 2 * LANES..(g + 1) * 2 * LANES];
-        let coordinate = |j: usize| V::load(&std::array::from_fn(|l| points[2 * l + j]));
-        let x = [coordinate(0), coordinate(1)];
+        let points = &batch.inputs[g * M * LANES..(g + 1) * M * LANES];
+        let out = &mut batch.outputs[g * M * LANES..(g + 1) * M * LANES];
+        let mut x = [V::splat(0.0); M];
+        for j in 0..M {
+            let mut coordinate = [0.0; LANES];
+            for l in 0..LANES {
+                coordinate[l] = points[M * l + j];
+            }
+            x[j] = V::load(&coordinate);
+        }
         match predict4(batch.lanes, x, &mut batch.terms) {
             Some(y) => {
-                for l in 0..LANES {
-                    out[2 * l] = y[0][l];
-                    out[2 * l + 1] = y[1][l];
+                for (j, y) in y.iter().enumerate() {
+                    for (l, v) in y.iter().enumerate() {
+                        out[M * l + j] = *v;
+                    }
                 }
             }
             None => fallback(points, out),
@@ -292,23 +353,29 @@ pub(super) fn predict_many<V: F64x4>(
 /// [`predict_many`] compiled with AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-pub(super) fn predict_many_avx2(
-    batch: &mut Batch<'_>,
+pub(super) fn predict_many_avx2<const M: usize>(
+    batch: &mut Batch<'_, M>,
     fallback: impl FnMut(&[f64], &mut [f64]),
 ) -> usize {
-    predict_many::<Avx2x4>(batch, fallback)
+    predict_many::<Avx2x4, M>(batch, fallback)
 }
 
-/// `sum_k weights_k (A^k x + b^k)` for given weights, one per component (`o = 2`).
+/// `sum_k weights_k (A^k x + b^k)` for given weights, one per component (`o = M`).
 #[inline]
-pub(super) fn combine(lanes: &Lanes2, x: [f64; 2], weights: &[f64]) -> [f64; 2] {
-    let (mut y0, mut y1) = (0.0, 0.0);
+pub(super) fn combine<const M: usize>(lanes: &Lanes<M>, x: [f64; M], weights: &[f64]) -> [f64; M] {
+    let mut y = [0.0; M];
     for (k, &h) in weights.iter().enumerate() {
         let (c, l) = (&lanes.blocks[k / LANES], k % LANES);
-        y0 += h * (c.slope[0][l] * x[0] + c.slope[1][l] * x[1] + c.offset[0][l]);
-        y1 += h * (c.slope[2][l] * x[0] + c.slope[3][l] * x[1] + c.offset[1][l]);
+        for (r, y) in y.iter_mut().enumerate() {
+            let row = &c.slope[r];
+            let mut ax = row[0][l] * x[0];
+            for j in 1..M {
+                ax += row[j][l] * x[j];
+            }
+            *y += h * (ax + c.offset[r][l]);
+        }
     }
-    [y0, y1]
+    y
 }
 
 #[inline(always)]

@@ -42,9 +42,9 @@ pub struct Gmr {
     offsets: Vec<f64>,
     /// `Sigma_yy^k - A^k Sigma_xy^k`, `K x o x o`.
     conditional_covariances: Vec<f64>,
-    /// The hot path's copy for `m = 2` (`None` otherwise): components in SIMD-lane blocks,
-    /// with `A^k`, `b^k` when `o = 2` too.
-    lanes2: Option<lanes::Lanes2>,
+    /// The hot path's copy for `m = 2` and `m = 3` (`None` otherwise): components in
+    /// SIMD-lane blocks, with `A^k`, `b^k` when `o = m` too.
+    lanes: Option<lanes::LaneModel>,
     /// Which build of the hot path runs (chosen at construction from the CPU).
     isa: Isa,
 }
@@ -190,18 +190,20 @@ impl Gmr {
             }
         }
         let log_weights: Vec<f64> = mixture.weights().iter().map(|w| w.ln()).collect();
-        let lanes2 = (m == 2).then(|| {
-            let affine = (o == 2).then_some((slopes.as_slice(), offsets.as_slice()));
-            lanes::pack(
-                &input_means,
-                &input_precision_cholesky,
-                &input_log_normalisers,
-                &log_weights,
-                affine,
-            )
-        });
+        let affine = (o == m).then_some((slopes.as_slice(), offsets.as_slice()));
+        let arrays = (
+            &input_means[..],
+            &input_precision_cholesky[..],
+            &input_log_normalisers[..],
+            &log_weights[..],
+        );
+        let lanes = match m {
+            2 => Some(lanes::LaneModel::Two(lanes::pack(arrays, affine))),
+            3 => Some(lanes::LaneModel::Three(lanes::pack(arrays, affine))),
+            _ => None,
+        };
         Ok(Gmr {
-            lanes2,
+            lanes,
             isa: Isa::detect(),
             mixture,
             input_dim: m,
@@ -340,8 +342,16 @@ impl Gmr {
     #[track_caller]
     pub fn evaluate(&self, x: &[f64], scratch: &mut GmrScratch) {
         self.check_scratch(x, scratch);
-        if let Some(lanes2) = &self.lanes2 {
-            if self.evaluate2::<false>(lanes2, x, scratch).is_none() {
+        if let Some(model) = &self.lanes {
+            let degenerate = match model {
+                lanes::LaneModel::Two(l) => {
+                    self.evaluate_lanes::<2, false>(l, x, scratch).is_none()
+                }
+                lanes::LaneModel::Three(l) => {
+                    self.evaluate_lanes::<3, false>(l, x, scratch).is_none()
+                }
+            };
+            if degenerate {
                 self.fall_back_to_priors(scratch);
             }
             return;
@@ -378,28 +388,55 @@ impl Gmr {
         );
     }
 
-    /// The 2-D lane kernel in the build the CPU runs, with `PREDICT` the regression too;
+    /// The lane kernel in the build the CPU runs, with `PREDICT` the regression too (`o = M`);
     /// `None` for a degenerate log-sum-exp.
     #[inline(always)]
-    fn evaluate2<const PREDICT: bool>(
+    fn evaluate_lanes<const M: usize, const PREDICT: bool>(
         &self,
-        lanes2: &lanes::Lanes2,
+        lanes: &lanes::Lanes<M>,
         x: &[f64],
         scratch: &mut GmrScratch,
-    ) -> Option<[f64; 2]> {
-        let x = [x[0], x[1]];
+    ) -> Option<[f64; M]> {
+        let mut point = [0.0; M];
+        point.copy_from_slice(x);
         let (log_densities, responsibilities) =
             (&mut scratch.log_densities, &mut scratch.responsibilities);
         match self.isa {
-            Isa::Portable => {
-                lanes::evaluate::<Portable4, PREDICT>(lanes2, x, log_densities, responsibilities)
-            }
+            Isa::Portable => lanes::evaluate::<Portable4, M, PREDICT>(
+                lanes,
+                point,
+                log_densities,
+                responsibilities,
+            ),
             // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2 and FMA.
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => unsafe {
-                lanes::evaluate_avx2::<PREDICT>(lanes2, x, log_densities, responsibilities)
+                lanes::evaluate_avx2::<M, PREDICT>(lanes, point, log_densities, responsibilities)
             },
         }
+    }
+
+    /// [`Gmr::predict`] by the lane kernel (`o = M`), fused with the evaluation: the affine
+    /// maps are summed in the lanes as the terms are made (so this may differ from `combine`
+    /// in the last bits).
+    #[inline(always)]
+    fn predict_lanes<const M: usize>(
+        &self,
+        lanes: &lanes::Lanes<M>,
+        x: &[f64],
+        out: &mut [f64],
+        scratch: &mut GmrScratch,
+    ) {
+        let prediction = match self.evaluate_lanes::<M, true>(lanes, x, scratch) {
+            Some(prediction) => prediction,
+            None => {
+                self.fall_back_to_priors(scratch);
+                let mut point = [0.0; M];
+                point.copy_from_slice(x);
+                lanes::combine(lanes, point, self.mixture.weights())
+            }
+        };
+        out.copy_from_slice(&prediction);
     }
 
     /// What a degenerate log-sum-exp gives (no finite log-term: the point's distances
@@ -462,18 +499,12 @@ impl Gmr {
     #[track_caller]
     pub fn predict(&self, x: &[f64], out: &mut [f64], scratch: &mut GmrScratch) {
         assert_eq!(out.len(), self.output_dim, "output has the wrong dimension");
-        if let (2, Some(lanes2)) = (self.output_dim, &self.lanes2) {
-            // Fused with the evaluation: the affine maps are summed in the lanes as the
-            // terms are made (so this may differ from `combine` in the last bits).
+        if let (true, Some(model)) = (self.output_dim == self.input_dim, &self.lanes) {
             self.check_scratch(x, scratch);
-            let prediction = match self.evaluate2::<true>(lanes2, x, scratch) {
-                Some(prediction) => prediction,
-                None => {
-                    self.fall_back_to_priors(scratch);
-                    lanes::combine(lanes2, [x[0], x[1]], self.mixture.weights())
-                }
-            };
-            out.copy_from_slice(&prediction);
+            match model {
+                lanes::LaneModel::Two(l) => self.predict_lanes(l, x, out, scratch),
+                lanes::LaneModel::Three(l) => self.predict_lanes(l, x, out, scratch),
+            }
             return;
         }
         self.evaluate(x, scratch);
@@ -515,8 +546,15 @@ impl Gmr {
             self.n_components(),
             "one weight per component"
         );
-        if let (2, Some(lanes2)) = (o, &self.lanes2) {
-            out.copy_from_slice(&lanes::combine(lanes2, [x[0], x[1]], weights));
+        if let (true, Some(model)) = (o == m, &self.lanes) {
+            match model {
+                lanes::LaneModel::Two(l) => {
+                    out.copy_from_slice(&lanes::combine(l, [x[0], x[1]], weights))
+                }
+                lanes::LaneModel::Three(l) => {
+                    out.copy_from_slice(&lanes::combine(l, [x[0], x[1], x[2]], weights))
+                }
+            }
             return;
         }
         self.combine_any(x, weights, out);
@@ -622,28 +660,45 @@ impl Gmr {
                 self.predict(x, y, &mut scratch);
             }
         };
-        let mut done = 0;
-        if let (2, Some(lanes2)) = (self.output_dim, &self.lanes2) {
-            // Four points at a time across SIMD lanes; one row of log-terms per component
-            // (a bounded allocation: K rows).
-            let mut batch = lanes::Batch {
-                lanes: lanes2,
-                inputs,
-                outputs,
-                terms: vec![[0.0; lanes::LANES]; self.n_components()],
-            };
-            done = match self.isa {
-                Isa::Portable => lanes::predict_many::<Portable4>(&mut batch, &mut one_by_one),
-                // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2 and FMA.
-                #[cfg(target_arch = "x86_64")]
-                Isa::Avx2 => unsafe { lanes::predict_many_avx2(&mut batch, &mut one_by_one) },
-            };
-        }
+        let done = match (self.output_dim == self.input_dim, &self.lanes) {
+            (true, Some(lanes::LaneModel::Two(l))) => {
+                self.predict_many(l, inputs, outputs, &mut one_by_one)
+            }
+            (true, Some(lanes::LaneModel::Three(l))) => {
+                self.predict_many(l, inputs, outputs, &mut one_by_one)
+            }
+            _ => 0,
+        };
         one_by_one(
             &inputs[done * self.input_dim..],
             &mut outputs[done * self.output_dim..],
         );
         Ok(())
+    }
+
+    /// The leading multiple of four points of a batch by the lane kernel (`o = M`), four
+    /// points across the lanes; returns how many it did. A group it declines (a degenerate
+    /// log-sum-exp) goes to `fallback`.
+    fn predict_many<const M: usize>(
+        &self,
+        lanes: &lanes::Lanes<M>,
+        inputs: &[f64],
+        outputs: &mut [f64],
+        fallback: &mut impl FnMut(&[f64], &mut [f64]),
+    ) -> usize {
+        // One row of log-terms per component: a bounded allocation, K rows.
+        let mut batch = lanes::Batch {
+            lanes,
+            inputs,
+            outputs,
+            terms: vec![[0.0; lanes::LANES]; self.n_components()],
+        };
+        match self.isa {
+            Isa::Portable => lanes::predict_many::<Portable4, M>(&mut batch, fallback),
+            // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2 and FMA.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { lanes::predict_many_avx2(&mut batch, fallback) },
+        }
     }
 }
 

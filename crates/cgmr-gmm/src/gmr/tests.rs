@@ -351,20 +351,21 @@ fn serde_round_trip_rebuilds_the_cache() {
     assert_eq!(Gmr::from_parameters(raw).unwrap(), gmr);
 }
 
-/// A GMR with a 2-D input (the lane path), `o` 1 or 2, `K` 1..=13 (partial and whole
-/// blocks of four), at the given scale.
-fn lane_mixture_strategy() -> impl Strategy<Value = GaussianMixture> {
-    (1usize..=2, 1usize..=13, scale())
-        .prop_flat_map(|(o, k, scale)| {
-            let d = 2 + o;
+/// A mixture whose regression on its first `m` dimensions runs the lane path: `m` 2 or 3,
+/// `o` 1 to 3 (the fused prediction when `o = m`), `K` 1..=13 (partial and whole blocks of
+/// four), at the given scale. Yields `(m, mixture)`.
+fn lane_mixture_strategy() -> impl Strategy<Value = (usize, GaussianMixture)> {
+    (2usize..=3, 1usize..=3, 1usize..=13, scale())
+        .prop_flat_map(|(m, o, k, scale)| {
+            let d = m + o;
             (
-                Just((d, scale)),
+                Just((m, d, scale)),
                 prop::collection::vec(prop_oneof![Just(0.0), Just(0.5), 0.05f64..1.0], k),
                 prop::collection::vec(prop_oneof![Just(0.0), Just(1.0), -3.0f64..3.0], k * d),
                 prop::collection::vec(-1.0f64..1.0, k * d * d),
             )
         })
-        .prop_map(|((d, scale), w, mu, b)| mixture_from(d, &w, &mu, &b, scale))
+        .prop_map(|((m, d, scale), w, mu, b)| (m, mixture_from(d, &w, &mu, &b, scale)))
 }
 
 /// Compares a lane-path result with the scalar reference at `x`. The two make the same
@@ -419,18 +420,18 @@ fn lane_builds(gmr: &Gmr) -> Vec<Gmr> {
 proptest! {
     #![proptest_config(ProptestConfig::default())]
 
-    /// The vectorised 2-D path against the scalar reference, in both builds, at points near
+    /// The vectorised path against the scalar reference, in both builds, at points near
     /// the data, far from it (up to 1e9 of the data's scale, where one component's
     /// Mahalanobis distance decides) and where distances overflow (the priors).
     #[test]
     fn lane_path_equals_scalar_path(
-        mixture in lane_mixture_strategy(),
-        raw_x in prop::collection::vec(prop_oneof![Just(0.0), -4.0f64..4.0], 2),
+        (m, mixture) in lane_mixture_strategy(),
+        raw_x in prop::collection::vec(prop_oneof![Just(0.0), -4.0f64..4.0], 3),
         distance in prop_oneof![Just(1.0), Just(10.0), Just(1e3), Just(1e9), Just(1e200)],
     ) {
-        let gmr = mixture.regression(2).unwrap();
+        let gmr = mixture.regression(m).unwrap();
         let scale = mixture.means().iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-3);
-        let x: Vec<f64> = raw_x.iter().map(|v| v * scale * distance).collect();
+        let x: Vec<f64> = raw_x[..m].iter().map(|v| v * scale * distance).collect();
         prop_assume!(x.iter().all(|v| v.is_finite()));
         for build in lane_builds(&gmr) {
             let mut scratch = build.scratch();
@@ -449,28 +450,17 @@ proptest! {
     /// below the cut, so that the batch skips them: still the one-point path bit for bit.
     #[test]
     fn batch_of_neighbours_equals_one_point_path(
-        mixture in lane_mixture_strategy(),
-        start in prop::collection::vec(-4.0f64..4.0, 2),
-        step in prop::collection::vec(prop_oneof![Just(0.0), -0.1f64..0.1], 2),
+        (m, mixture) in lane_mixture_strategy(),
+        start in prop::collection::vec(-4.0f64..4.0, 3),
+        step in prop::collection::vec(prop_oneof![Just(0.0), -0.1f64..0.1], 3),
         n in 4usize..40,
     ) {
-        let gmr = mixture.regression(2).unwrap();
+        let gmr = mixture.regression(m).unwrap();
         let scale = mixture.means().iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-3);
         let inputs: Vec<f64> = (0..n)
-            .flat_map(|i| [0, 1].map(|j| (start[j] + i as f64 * step[j]) * scale))
+            .flat_map(|i| (0..m).map(|j| (start[j] + i as f64 * step[j]) * scale).collect::<Vec<_>>())
             .collect();
-        for build in lane_builds(&gmr) {
-            let o = build.output_dim();
-            let mut outputs = vec![0.0; n * o];
-            build.predict_batch(&inputs, &mut outputs).unwrap();
-            let mut scratch = build.scratch();
-            let mut single = vec![0.0; o];
-            for (x, y) in inputs.chunks_exact(2).zip(outputs.chunks_exact(o)) {
-                check_lane_result(&build, x, y, &[])?;
-                build.predict(x, &mut single, &mut scratch);
-                prop_assert_eq!(y, &single[..], "batch and one-point prediction at {:?}", x);
-            }
-        }
+        check_batch(&gmr, &inputs)?;
     }
 
     /// The batch path (four points across the lanes) against the scalar reference, and
@@ -478,32 +468,39 @@ proptest! {
     /// far and overflowing points mixed in.
     #[test]
     fn batch_lane_path_equals_scalar_path(
-        mixture in lane_mixture_strategy(),
+        (m, mixture) in lane_mixture_strategy(),
         raw in prop::collection::vec(
-            (prop_oneof![Just(0.0), -4.0f64..4.0], prop_oneof![Just(0.0), -4.0f64..4.0],
+            (prop::collection::vec(prop_oneof![Just(0.0), -4.0f64..4.0], 3),
              prop_oneof![4 => Just(1.0), 1 => Just(1e3), 1 => Just(1e200)]),
             0..23,
         ),
     ) {
-        let gmr = mixture.regression(2).unwrap();
+        let gmr = mixture.regression(m).unwrap();
         let scale = mixture.means().iter().fold(0.0f64, |a, v| a.max(v.abs())).max(1e-3);
         let inputs: Vec<f64> = raw
             .iter()
-            .flat_map(|&(a, b, far)| [a * scale * far, b * scale * far])
+            .flat_map(|(x, far)| x[..m].iter().map(move |v| v * scale * far))
             .collect();
         prop_assume!(inputs.iter().all(|v| v.is_finite()));
-        for build in lane_builds(&gmr) {
-            let o = build.output_dim();
-            let mut outputs = vec![0.0; raw.len() * o];
-            build.predict_batch(&inputs, &mut outputs).unwrap();
-            let mut scratch = build.scratch();
-            let mut single = vec![0.0; o];
-            for (x, y) in inputs.chunks_exact(2).zip(outputs.chunks_exact(o)) {
-                check_lane_result(&build, x, y, &[])?;
-                // The batch makes each point's sums in the one-point path's order.
-                build.predict(x, &mut single, &mut scratch);
-                prop_assert_eq!(y, &single[..], "batch and one-point prediction at {:?}", x);
-            }
+        check_batch(&gmr, &inputs)?;
+    }
+}
+
+/// `predict_batch` on `inputs` in every build: each point against the scalar reference, and
+/// equal to `predict` bit for bit (the batch makes each point's sums in the one-point path's
+/// order).
+fn check_batch(gmr: &Gmr, inputs: &[f64]) -> Result<(), TestCaseError> {
+    for build in lane_builds(gmr) {
+        let (m, o) = (build.input_dim(), build.output_dim());
+        let mut outputs = vec![0.0; inputs.len() / m * o];
+        build.predict_batch(inputs, &mut outputs).unwrap();
+        let mut scratch = build.scratch();
+        let mut single = vec![0.0; o];
+        for (x, y) in inputs.chunks_exact(m).zip(outputs.chunks_exact(o)) {
+            check_lane_result(&build, x, y, &[])?;
+            build.predict(x, &mut single, &mut scratch);
+            prop_assert_eq!(y, &single[..], "batch and one-point prediction at {:?}", x);
         }
     }
+    Ok(())
 }
