@@ -6,8 +6,11 @@
 
 use std::hint::black_box;
 
-use cgmr_gmm::{Criterion as Score, EmConfig, GaussianMixture, SelectionConfig, select_components};
-use criterion::{Criterion, criterion_group, criterion_main};
+use cgmr_gmm::{
+    Criterion as Score, EmConfig, GaussianMixture, Gmr, SelectionConfig, select_components,
+};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -90,39 +93,46 @@ fn bic_sweep(c: &mut Criterion) {
     });
 }
 
-fn gmr_predict(c: &mut Criterion) {
-    let gmr = random_mixture(10, 4)
-        .regression(2)
+/// For a GMR with an `M`-dimensional input and output, fitted to nothing (a random
+/// fixed-seed mixture with K = 10): one `Gmr::predict` by the lane path and by the scalar
+/// reference path (the ratio of the two is the speed-up, measured in the same run), and a
+/// batch of 1e5, all on random points of `[-40, 40]^M` from `seed`. `more` adds benches to
+/// the batch group.
+fn predictions<const M: usize>(
+    c: &mut Criterion,
+    seed: u64,
+    more: impl FnOnce(&Gmr, &mut BenchmarkGroup<'_, WallTime>),
+) {
+    let gmr = random_mixture(10, 2 * M)
+        .regression(M)
         .expect("input blocks are positive definite");
     let mut scratch = gmr.scratch();
-    let mut rng = ChaCha8Rng::seed_from_u64(11);
-    let points: Vec<[f64; 2]> = (0..1024)
-        .map(|_| [rng.random_range(-40.0..40.0), rng.random_range(-40.0..40.0)])
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let points: Vec<[f64; M]> = (0..1024)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-40.0..40.0)))
         .collect();
-    let mut out = [0.0; 2];
+    let mut out = [0.0; M];
     let mut i = 0;
-    c.bench_function("gmr_predict_2d_k10", |b| {
+    c.bench_function(&format!("gmr_predict_{M}d_k10"), |b| {
         b.iter(|| {
             i = (i + 1) & 1023;
             gmr.predict(black_box(&points[i]), &mut out, &mut scratch);
             black_box(out)
         })
     });
-    // The scalar path the vectorised one replaced for m = 2 (kept as the test reference):
-    // the ratio of the two is the speed-up, measured in the same run.
-    c.bench_function("gmr_predict_2d_k10_scalar_reference", |b| {
+    c.bench_function(&format!("gmr_predict_{M}d_k10_scalar_reference"), |b| {
         b.iter(|| {
             i = (i + 1) & 1023;
             gmr.predict_reference(black_box(&points[i]), &mut out, &mut scratch);
             black_box(out)
         })
     });
-    // A batch of 1e5 points: four at a time across the SIMD lanes.
+    // Four points at a time across the SIMD lanes.
     let n = 100_000;
-    let inputs: Vec<f64> = (0..2 * n).map(|_| rng.random_range(-40.0..40.0)).collect();
-    let mut outputs = vec![0.0; 2 * n];
-    let mut group = c.benchmark_group("gmr_predict_batch_2d_k10");
-    group.throughput(criterion::Throughput::Elements(n as u64));
+    let inputs: Vec<f64> = (0..M * n).map(|_| rng.random_range(-40.0..40.0)).collect();
+    let mut outputs = vec![0.0; M * n];
+    let mut group = c.benchmark_group(format!("gmr_predict_batch_{M}d_k10"));
+    group.throughput(Throughput::Elements(n as u64));
     group.bench_function("1e5_points", |b| {
         b.iter(|| {
             gmr.predict_batch(black_box(&inputs), &mut outputs)
@@ -130,65 +140,35 @@ fn gmr_predict(c: &mut Criterion) {
             black_box(&outputs);
         })
     });
-    // The same mixture on a 316 x 316 grid over the points' square, row by row, as a plot
-    // samples the field: neighbouring points in each group of four.
-    let side = 316;
-    let step = 80.0 / side as f64;
-    let grid: Vec<f64> = (0..side * side)
-        .flat_map(|i| [(i % side) as f64, (i / side) as f64].map(|c| -40.0 + step * c))
-        .collect();
-    let mut grid_outputs = vec![0.0; grid.len()];
-    group.throughput(criterion::Throughput::Elements((side * side) as u64));
-    group.bench_function("grid_316x316", |b| {
-        b.iter(|| {
-            gmr.predict_batch(black_box(&grid), &mut grid_outputs)
-                .expect("finite inputs");
-            black_box(&grid_outputs);
-        })
-    });
+    more(&gmr, &mut group);
     group.finish();
 }
 
-/// The same for a 3-D position and velocity (a robot's end effector): one prediction by the
-/// lane path and by the scalar reference, and a batch.
+/// Planar motions (LASA's), with a plotting grid besides the random points.
+fn gmr_predict(c: &mut Criterion) {
+    predictions::<2>(c, 11, |gmr, group| {
+        // A 316 x 316 grid over the points' square, row by row, as a plot samples the
+        // field: neighbouring points in each group of four.
+        let side = 316;
+        let step = 80.0 / side as f64;
+        let grid: Vec<f64> = (0..side * side)
+            .flat_map(|i| [(i % side) as f64, (i / side) as f64].map(|c| -40.0 + step * c))
+            .collect();
+        let mut outputs = vec![0.0; grid.len()];
+        group.throughput(Throughput::Elements((side * side) as u64));
+        group.bench_function("grid_316x316", |b| {
+            b.iter(|| {
+                gmr.predict_batch(black_box(&grid), &mut outputs)
+                    .expect("finite inputs");
+                black_box(&outputs);
+            })
+        });
+    });
+}
+
+/// A 3-D position and velocity (a robot's end effector).
 fn gmr_predict_3d(c: &mut Criterion) {
-    let gmr = random_mixture(10, 6)
-        .regression(3)
-        .expect("input blocks are positive definite");
-    let mut scratch = gmr.scratch();
-    let mut rng = ChaCha8Rng::seed_from_u64(13);
-    let points: Vec<[f64; 3]> = (0..1024)
-        .map(|_| std::array::from_fn(|_| rng.random_range(-40.0..40.0)))
-        .collect();
-    let mut out = [0.0; 3];
-    let mut i = 0;
-    c.bench_function("gmr_predict_3d_k10", |b| {
-        b.iter(|| {
-            i = (i + 1) & 1023;
-            gmr.predict(black_box(&points[i]), &mut out, &mut scratch);
-            black_box(out)
-        })
-    });
-    c.bench_function("gmr_predict_3d_k10_scalar_reference", |b| {
-        b.iter(|| {
-            i = (i + 1) & 1023;
-            gmr.predict_reference(black_box(&points[i]), &mut out, &mut scratch);
-            black_box(out)
-        })
-    });
-    let n = 100_000;
-    let inputs: Vec<f64> = (0..3 * n).map(|_| rng.random_range(-40.0..40.0)).collect();
-    let mut outputs = vec![0.0; 3 * n];
-    let mut group = c.benchmark_group("gmr_predict_batch_3d_k10");
-    group.throughput(criterion::Throughput::Elements(n as u64));
-    group.bench_function("1e5_points", |b| {
-        b.iter(|| {
-            gmr.predict_batch(black_box(&inputs), &mut outputs)
-                .expect("finite inputs");
-            black_box(&outputs);
-        })
-    });
-    group.finish();
+    predictions::<3>(c, 13, |_, _| {});
 }
 
 criterion_group!(benches, bic_sweep, gmr_predict, gmr_predict_3d);
