@@ -1,5 +1,5 @@
-//! One controller tick and one Euler step of the controlled C-GMR system (2-D, K = 10),
-//! and one full reproduction.
+//! One controller tick and one Euler step of the controlled C-GMR system (2-D, K = 10), one
+//! tick in 3-D, and one full reproduction.
 //!
 //! `cargo bench -p cgmr-sim --bench sim`. The reproduction uses LASA's Angle motion when the
 //! data are found (`cgmr_data::lasa::find_dir`: CGMR_LASA_DIR, then the cache), else a synthetic motion; the
@@ -64,28 +64,59 @@ fn bench(c: &mut Criterion) {
         })
     });
 
-    // One tick of the online controller (activation law, region, command) plus the
-    // robot's Euler update: what a control loop pays per period.
-    let mut controller = model.controller(&start).unwrap();
-    let mut state = start.clone();
-    c.bench_function(&format!("cgmr_controller_tick_2d_k10_{source}"), |b| {
-        b.iter(|| {
-            controller
-                .tick(black_box(&state), 0.002, &mut velocity)
-                .unwrap();
-            state[0] += 0.002 * velocity[0];
-            state[1] += 0.002 * velocity[1];
-            if state[0].abs() + state[1].abs() < 1.0 {
-                state.copy_from_slice(&start);
-                controller.restart(&start).unwrap();
-            }
-        })
-    });
+    tick_bench(
+        c,
+        &format!("cgmr_controller_tick_2d_k10_{source}"),
+        &model,
+        &start,
+    );
+    // The same in 3-D (a robot's end effector), on made-up demonstrations.
+    let demos_3d = SyntheticConfig::builder()
+        .shape(Shape::SCurve)
+        .dim(3)
+        .samples(1000)
+        .dt(0.004)
+        .scale(120.0)
+        .build()
+        .unwrap()
+        .generate()
+        .unwrap();
+    let model_3d = model_with(&demos_3d, 10..=10);
+    let start_3d = demos_3d[0].start().to_vec();
+    tick_bench(
+        c,
+        "cgmr_controller_tick_3d_k10_synthetic",
+        &model_3d,
+        &start_3d,
+    );
 
     let bic_model = model_with(&demos, 1..=15);
     let config = RolloutConfig::default();
     c.bench_function(&format!("cgmr_full_reproduction_{source}"), |b| {
         b.iter(|| black_box(bic_model.rollout(black_box(&start), &config).unwrap()))
+    });
+}
+
+/// One tick of the online controller (activation law, region, command) plus the robot's
+/// Euler update, what a control loop pays per period, along the trajectory from `start`
+/// (restarted near the target).
+fn tick_bench(c: &mut Criterion, name: &str, model: &CgmrModel, start: &[f64]) {
+    let mut controller = model.controller(start).unwrap();
+    let mut state = start.to_vec();
+    let mut velocity = vec![0.0; start.len()];
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            controller
+                .tick(black_box(&state), 0.002, &mut velocity)
+                .unwrap();
+            for (x, v) in state.iter_mut().zip(&velocity) {
+                *x += 0.002 * v;
+            }
+            if state.iter().map(|x| x.abs()).sum::<f64>() < 1.0 {
+                state.copy_from_slice(start);
+                controller.restart(start).unwrap();
+            }
+        })
     });
 }
 
