@@ -13,9 +13,11 @@ use cgmr_data::synthetic::{Shape, SyntheticConfig};
 use cgmr_sim::{CgmrConfig, CgmrModel};
 use criterion::{Criterion, criterion_group, criterion_main};
 
-fn synthetic() -> Vec<Demonstration> {
+/// Made-up S-curve demonstrations in `dim` dimensions, shaped like a LASA motion.
+fn synthetic(dim: usize) -> Vec<Demonstration> {
     SyntheticConfig::builder()
         .shape(Shape::SCurve)
+        .dim(dim)
         .samples(1000)
         .dt(0.004)
         .scale(120.0)
@@ -29,7 +31,7 @@ fn demos() -> (&'static str, Vec<Demonstration>) {
     let dir = cgmr_data::lasa::find_dir(None).map(|found| found.path);
     match dir.and_then(|dir| cgmr_data::lasa::load_motion(&dir, "Angle")) {
         Ok(motion) => ("lasa_angle", motion.demos[..3].to_vec()),
-        Err(_) => ("synthetic", synthetic()),
+        Err(_) => ("synthetic", synthetic(2)),
     }
 }
 
@@ -71,16 +73,7 @@ fn bench(c: &mut Criterion) {
         &start,
     );
     // The same in 3-D (a robot's end effector), on made-up demonstrations.
-    let demos_3d = SyntheticConfig::builder()
-        .shape(Shape::SCurve)
-        .dim(3)
-        .samples(1000)
-        .dt(0.004)
-        .scale(120.0)
-        .build()
-        .unwrap()
-        .generate()
-        .unwrap();
+    let demos_3d = synthetic(3);
     let model_3d = model_with(&demos_3d, 10..=10);
     let start_3d = demos_3d[0].start().to_vec();
     tick_bench(
