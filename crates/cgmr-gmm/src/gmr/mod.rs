@@ -512,7 +512,7 @@ impl Gmr {
     }
 
     /// [`Gmr::predict`] by the general path for any dimension, one component at a time with
-    /// the scalar `exp`: the reference the vectorised 2-D path is tested and benchmarked
+    /// the scalar `exp`: the reference the vectorised 2-D and 3-D path is tested and benchmarked
     /// against. Allocation-free.
     ///
     /// # Panics
