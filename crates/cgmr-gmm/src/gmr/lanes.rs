@@ -56,6 +56,18 @@ pub(super) enum LaneModel {
     Three(Lanes<3>),
 }
 
+/// `$body` with `$lanes` bound to the [`Lanes`] of a [`LaneModel`], whatever its dimension:
+/// one expression for every variant, each compiled for its own `M`.
+macro_rules! with_lanes {
+    ($model:expr, $lanes:ident => $body:expr) => {
+        match $model {
+            lanes::LaneModel::Two($lanes) => $body,
+            lanes::LaneModel::Three($lanes) => $body,
+        }
+    };
+}
+pub(super) use with_lanes;
+
 impl<const M: usize> Block<M> {
     /// `ln N(x | m_x, Sigma_xx)`: the scalar path's operations, in its order, none fused.
     /// `get` reads a parameter into lanes: `V::load` for the block's four components (one
@@ -360,9 +372,15 @@ pub(super) fn predict_many_avx2<const M: usize>(
     predict_many::<Avx2x4, M>(batch, fallback)
 }
 
-/// `sum_k weights_k (A^k x + b^k)` for given weights, one per component (`o = M`).
+/// `sum_k weights_k (A^k x + b^k)` for given weights, one per component (`o = M`), into
+/// `out` (`x` and `out` of length `M`).
 #[inline]
-pub(super) fn combine<const M: usize>(lanes: &Lanes<M>, x: [f64; M], weights: &[f64]) -> [f64; M] {
+pub(super) fn combine<const M: usize>(
+    lanes: &Lanes<M>,
+    x: &[f64],
+    weights: &[f64],
+    out: &mut [f64],
+) {
     let mut y = [0.0; M];
     for (k, &h) in weights.iter().enumerate() {
         let (c, l) = (&lanes.blocks[k / LANES], k % LANES);
@@ -375,7 +393,7 @@ pub(super) fn combine<const M: usize>(lanes: &Lanes<M>, x: [f64; M], weights: &[
             *y += h * (ax + c.offset[r][l]);
         }
     }
-    y
+    out.copy_from_slice(&y);
 }
 
 #[inline(always)]

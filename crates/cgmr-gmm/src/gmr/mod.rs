@@ -11,6 +11,8 @@ use crate::simd::{Isa, Portable4};
 
 mod lanes;
 
+use lanes::with_lanes;
+
 /// Gaussian mixture regression from the first `m` dimensions of a joint mixture (input,
 /// e.g. position) to the remaining `o = d - m` (output, e.g. velocity).
 ///
@@ -343,14 +345,8 @@ impl Gmr {
     pub fn evaluate(&self, x: &[f64], scratch: &mut GmrScratch) {
         self.check_scratch(x, scratch);
         if let Some(model) = &self.lanes {
-            let degenerate = match model {
-                lanes::LaneModel::Two(l) => {
-                    self.evaluate_lanes::<2, false>(l, x, scratch).is_none()
-                }
-                lanes::LaneModel::Three(l) => {
-                    self.evaluate_lanes::<3, false>(l, x, scratch).is_none()
-                }
-            };
+            let degenerate =
+                with_lanes!(model, l => self.evaluate_lanes::<_, false>(l, x, scratch).is_none());
             if degenerate {
                 self.fall_back_to_priors(scratch);
             }
@@ -427,16 +423,13 @@ impl Gmr {
         out: &mut [f64],
         scratch: &mut GmrScratch,
     ) {
-        let prediction = match self.evaluate_lanes::<M, true>(lanes, x, scratch) {
-            Some(prediction) => prediction,
+        match self.evaluate_lanes::<M, true>(lanes, x, scratch) {
+            Some(prediction) => out.copy_from_slice(&prediction),
             None => {
                 self.fall_back_to_priors(scratch);
-                let mut point = [0.0; M];
-                point.copy_from_slice(x);
-                lanes::combine(lanes, point, self.mixture.weights())
+                lanes::combine(lanes, x, self.mixture.weights(), out);
             }
-        };
-        out.copy_from_slice(&prediction);
+        }
     }
 
     /// What a degenerate log-sum-exp gives (no finite log-term: the point's distances
@@ -501,10 +494,7 @@ impl Gmr {
         assert_eq!(out.len(), self.output_dim, "output has the wrong dimension");
         if let (true, Some(model)) = (self.output_dim == self.input_dim, &self.lanes) {
             self.check_scratch(x, scratch);
-            match model {
-                lanes::LaneModel::Two(l) => self.predict_lanes(l, x, out, scratch),
-                lanes::LaneModel::Three(l) => self.predict_lanes(l, x, out, scratch),
-            }
+            with_lanes!(model, l => self.predict_lanes(l, x, out, scratch));
             return;
         }
         self.evaluate(x, scratch);
@@ -547,14 +537,7 @@ impl Gmr {
             "one weight per component"
         );
         if let (true, Some(model)) = (o == m, &self.lanes) {
-            match model {
-                lanes::LaneModel::Two(l) => {
-                    out.copy_from_slice(&lanes::combine(l, [x[0], x[1]], weights))
-                }
-                lanes::LaneModel::Three(l) => {
-                    out.copy_from_slice(&lanes::combine(l, [x[0], x[1], x[2]], weights))
-                }
-            }
+            with_lanes!(model, l => lanes::combine(l, x, weights, out));
             return;
         }
         self.combine_any(x, weights, out);
@@ -661,11 +644,8 @@ impl Gmr {
             }
         };
         let done = match (self.output_dim == self.input_dim, &self.lanes) {
-            (true, Some(lanes::LaneModel::Two(l))) => {
-                self.predict_many(l, inputs, outputs, &mut one_by_one)
-            }
-            (true, Some(lanes::LaneModel::Three(l))) => {
-                self.predict_many(l, inputs, outputs, &mut one_by_one)
+            (true, Some(model)) => {
+                with_lanes!(model, l => self.predict_many(l, inputs, outputs, &mut one_by_one))
             }
             _ => 0,
         };
