@@ -1,7 +1,7 @@
 //! Per-component kernels of the E- and M-steps: const-generic ones for small dimensions,
 //! general ones for any dimension, and the vectorisable reductions they use.
 
-use crate::simd::{exp_non_positive, exp_non_positive_lanes};
+use crate::simd::{EXP_FLUSH_BELOW, exp_non_positive, exp_non_positive_lanes};
 
 /// Samples processed together by the fixed-dimension kernels: lane arrays of this width
 /// are what the compiler turns into SIMD registers.
@@ -95,6 +95,9 @@ pub(super) fn moments_fixed<const D: usize>(
     let mut r = [0.0; LANES];
     let mut sums = [[0.0; LANES]; D];
     for base in (0..whole).step_by(LANES) {
+        if all_zero(&resp[base..base + LANES]) {
+            continue;
+        }
         load_block(columns, resp, n, base, &mut x, &mut r);
         for j in 0..D {
             for l in 0..LANES {
@@ -110,6 +113,9 @@ pub(super) fn moments_fixed<const D: usize>(
     // Packed lower triangle, row by row: entry (a, b), b <= a, at a (a + 1) / 2 + b.
     let mut cross = [[0.0; LANES]; MAX_TRIANGLE];
     for base in (0..whole).step_by(LANES) {
+        if all_zero(&resp[base..base + LANES]) {
+            continue;
+        }
         load_block(columns, resp, n, base, &mut x, &mut r);
         for j in 0..D {
             for l in 0..LANES {
@@ -141,6 +147,17 @@ pub(super) fn moments_fixed<const D: usize>(
         }
     }
     mean_out.copy_from_slice(&m);
+}
+
+/// Whether every weight of a block is exactly 0, so that the block adds nothing to the
+/// weighted sums: each of its terms is a product with a zero weight, `+0` or `-0` (the
+/// data are finite), and adding either leaves a sum that started at `+0` bit for bit as it
+/// was (such a sum is never `-0`). Far from a component, whole blocks of samples have
+/// weight 0 exactly (the E-step's `exp` flushes below `e^-708`): about 30% of the blocks
+/// of the BIC sweep's M-steps on the benchmark's synthetic motion.
+#[inline(always)]
+fn all_zero(weights: &[f64]) -> bool {
+    weights.iter().fold(true, |all, w| all & (*w == 0.0))
 }
 
 /// Entries of the packed lower triangle of the largest fixed-dimension kernel (`d = 6`).
@@ -295,6 +312,12 @@ pub(super) fn exp_shift_accumulate(values: &mut [f64], shift: &[f64], sums: &mut
         for ((x, v), m) in x.iter_mut().zip(v.iter()).zip(m) {
             *x = v - m;
         }
+        // Far from a component, whole blocks flush to 0 (and add 0 to the sums): exactly
+        // what the `exp` would give, without it.
+        if x.iter().fold(true, |all, x| all & (*x < EXP_FLUSH_BELOW)) {
+            v.fill(0.0);
+            continue;
+        }
         let e = exp_non_positive_lanes::<EXP_BLOCK>(x);
         v.copy_from_slice(&e);
         for (s, e) in sums[base..base + EXP_BLOCK].iter_mut().zip(e) {
@@ -325,6 +348,75 @@ mod tests {
             let naive_dot: f64 = a.iter().zip(&b).map(|(x, y)| x * y).sum();
             assert!((sum(&a) - naive_sum).abs() <= 1e-12 * naive_sum.abs().max(1.0));
             assert!((dot(&a, &b) - naive_dot).abs() <= 1e-12 * naive_dot.abs().max(1.0));
+        }
+    }
+
+    /// Dispatches `moments_fixed` over the dimensions it is built for.
+    fn moments_fixed_any_d(columns: &[f64], resp: &[f64], mean: &mut [f64], cov: &mut [f64]) {
+        match mean.len() {
+            1 => moments_fixed::<1>(columns, resp, 0.5, mean, cov),
+            2 => moments_fixed::<2>(columns, resp, 0.5, mean, cov),
+            3 => moments_fixed::<3>(columns, resp, 0.5, mean, cov),
+            4 => moments_fixed::<4>(columns, resp, 0.5, mean, cov),
+            5 => moments_fixed::<5>(columns, resp, 0.5, mean, cov),
+            _ => moments_fixed::<6>(columns, resp, 0.5, mean, cov),
+        }
+    }
+
+    /// The fixed-dimension M-step kernel, which skips blocks of zero weights, against the
+    /// general one, which skips nothing, with the same sums in the same order: equal bit
+    /// for bit, with whole blocks, single samples and the tail at weight 0, and samples of
+    /// both signs (so that the skipped products would have been `+0` and `-0`).
+    #[test]
+    fn skipping_zero_weight_blocks_changes_no_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for trial in 0..400 {
+            let d = 1 + trial % 6;
+            let n = rng.random_range(1..40);
+            let columns: Vec<f64> = (0..d * n).map(|_| rng.random_range(-1e3..1e3)).collect();
+            let mut resp: Vec<f64> = (0..n).map(|_| rng.random_range(0.0..1.0)).collect();
+            for block in resp.chunks_mut(LANES) {
+                match rng.random_range(0..3) {
+                    0 => block.fill(0.0),
+                    1 => block[0] = 0.0,
+                    _ => {}
+                }
+            }
+            let (mut mean, mut cov) = (vec![0.0; d], vec![0.0; d * d]);
+            moments_fixed_any_d(&columns, &resp, &mut mean, &mut cov);
+            let (mut mean_any, mut cov_any) = (vec![0.0; d], vec![0.0; d * d]);
+            let (mut centred, mut weighted) = (vec![0.0; d * n], vec![0.0; n]);
+            moments_any(
+                &columns,
+                &resp,
+                0.5,
+                &mut mean_any,
+                &mut cov_any,
+                &mut centred,
+                &mut weighted,
+            );
+            let bits = |v: &[f64]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&mean), bits(&mean_any), "mean, d = {d}, n = {n}");
+            assert_eq!(bits(&cov), bits(&cov_any), "covariance, d = {d}, n = {n}");
+        }
+    }
+
+    /// A block of the softmax whose arguments all lie below the flush point is written as
+    /// zeros without its `exp`: what the `exp` gives there, bit for bit.
+    #[test]
+    fn skipping_flushed_exp_blocks_changes_no_bit() {
+        let n = 2 * EXP_BLOCK + 3;
+        let shift: Vec<f64> = (0..n).map(|i| i as f64 * 0.5).collect();
+        for far in [-1e300, -800.0, -708.5, -707.0, -30.0] {
+            let values: Vec<f64> = (0..n).map(|i| far - (i % 5) as f64).collect();
+            let (mut skipped, mut sums) = (values.clone(), vec![0.25; n]);
+            exp_shift_accumulate(&mut skipped, &shift, &mut sums);
+            for i in 0..n {
+                let e = exp_non_positive(values[i] - shift[i]);
+                assert_eq!(skipped[i].to_bits(), e.to_bits(), "value {i} at {far}");
+                assert_eq!(sums[i].to_bits(), (0.25 + e).to_bits(), "sum {i} at {far}");
+            }
         }
     }
 }

@@ -58,6 +58,9 @@ pub(crate) const EXP_COEFFICIENTS: [f64; 11] = [
     1.0,
 ];
 
+/// Below this [`exp_non_positive`] gives exactly 0.
+pub(crate) const EXP_FLUSH_BELOW: f64 = -708.0;
+
 /// `exp(x)` for `x <= 0` (including `-inf`), branch-free so that loops over it vectorise;
 /// relative error below `1e-15`. Results below `exp(-708)` (about `3e-308`, the edge of
 /// the normal range) are flushed to zero: next to the largest term of a log-sum-exp, which
@@ -73,12 +76,11 @@ pub(crate) fn exp_non_positive(x: f64) -> f64 {
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
 pub(crate) fn exp_non_positive_lanes<const L: usize>(x: [f64; L]) -> [f64; L] {
-    const FLUSH_BELOW: f64 = -708.0;
     let mut shifted = [0.0; L];
     let mut r = [0.0; L];
     for l in 0..L {
-        let clamped = if x[l] < FLUSH_BELOW {
-            FLUSH_BELOW
+        let clamped = if x[l] < EXP_FLUSH_BELOW {
+            EXP_FLUSH_BELOW
         } else {
             x[l]
         };
@@ -96,7 +98,7 @@ pub(crate) fn exp_non_positive_lanes<const L: usize>(x: [f64; L]) -> [f64; L] {
     for l in 0..L {
         // 2^k from the integer in the low bits of `shifted`; k is in [-1022, 0] here.
         let scale = f64::from_bits(shifted[l].to_bits().wrapping_add(1023) << 52);
-        out[l] = if x[l] < FLUSH_BELOW {
+        out[l] = if x[l] < EXP_FLUSH_BELOW {
             0.0
         } else {
             p[l] * scale
