@@ -1,4 +1,8 @@
 //! Gaussian mixture regression: the conditional of a joint mixture on its first dimensions.
+//!
+//! This file holds the model and its construction; `evaluate.rs` the evaluation at one
+//! point (log-densities, responsibilities, predictions), `batch.rs` the prediction of many
+//! points, `lanes.rs` the SIMD kernels both use for 2-D and 3-D inputs.
 
 use faer::Mat;
 use faer::linalg::solvers::Solve;
