@@ -1,7 +1,7 @@
 //! Per-component kernels of the E- and M-steps: const-generic ones for small dimensions,
 //! general ones for any dimension, and the vectorisable reductions they use.
 
-use crate::simd::{EXP_FLUSH_BELOW, exp_non_positive, exp_non_positive_lanes};
+use crate::simd::{EXP_FLUSH_BELOW, F64x4, exp_non_positive, exp_non_positive_lanes};
 
 /// Samples processed together by the fixed-dimension kernels: lane arrays of this width
 /// are what the compiler turns into SIMD registers.
@@ -77,12 +77,15 @@ pub(super) fn log_probs_fixed<const D: usize>(
 /// Every sum has `LANES` interleaved partial sums (sample `i` goes to partial sum `i % LANES`),
 /// combined as `(s0 + s1) + (s2 + s3)`, then the leftover samples' sum: a fixed order,
 /// whatever SIMD width the lanes are mapped to. The covariance's partial sums are kept for
-/// the lower triangle only, packed, so that they stay in registers.
-// Index loops over the lanes and the triangle keep the arithmetic in the straight-line form
-// the vectoriser recognises.
+/// the lower triangle only, packed. The lanes are explicit [`F64x4`] registers (`V`:
+/// AVX2, or plain arrays), not lane arrays left to the vectoriser, which laid the first
+/// pass's sums out across coordinates in 128-bit halves and shuffled every block into
+/// that layout. Products and sums are separate roundings in both builds (no `mul_add`), so
+/// they agree bit for bit.
+// Index loops over the coordinates and the triangle.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-pub(super) fn moments_fixed<const D: usize>(
+pub(super) fn moments_fixed<V: F64x4, const D: usize>(
     columns: &[f64],
     resp: &[f64],
     inv_mass: f64,
@@ -91,47 +94,38 @@ pub(super) fn moments_fixed<const D: usize>(
 ) {
     let n = resp.len();
     let whole = n - n % LANES;
-    let mut x = [[0.0; LANES]; D];
-    let mut r = [0.0; LANES];
-    let mut sums = [[0.0; LANES]; D];
+    let mut sums = [V::splat(0.0); D];
     for base in (0..whole).step_by(LANES) {
         if all_zero(&resp[base..base + LANES]) {
             continue;
         }
-        load_block(columns, resp, n, base, &mut x, &mut r);
+        let r = block::<V>(resp, base);
         for j in 0..D {
-            for l in 0..LANES {
-                sums[j][l] += r[l] * x[j][l];
-            }
+            sums[j] = sums[j].add(r.mul(block::<V>(&columns[j * n..], base)));
         }
     }
     let mut m = [0.0; D];
     for j in 0..D {
         let tail: f64 = (whole..n).map(|i| resp[i] * columns[j * n + i]).sum();
-        m[j] = ((sums[j][0] + sums[j][1]) + (sums[j][2] + sums[j][3]) + tail) * inv_mass;
+        let s = sums[j].to_array();
+        m[j] = ((s[0] + s[1]) + (s[2] + s[3]) + tail) * inv_mass;
     }
     // Packed lower triangle, row by row: entry (a, b), b <= a, at a (a + 1) / 2 + b.
-    let mut cross = [[0.0; LANES]; MAX_TRIANGLE];
+    let mut cross = [V::splat(0.0); MAX_TRIANGLE];
     for base in (0..whole).step_by(LANES) {
         if all_zero(&resp[base..base + LANES]) {
             continue;
         }
-        load_block(columns, resp, n, base, &mut x, &mut r);
+        let r = block::<V>(resp, base);
+        let mut x = [V::splat(0.0); D];
         for j in 0..D {
-            for l in 0..LANES {
-                x[j][l] -= m[j];
-            }
+            x[j] = block::<V>(&columns[j * n..], base).sub(V::splat(m[j]));
         }
         for a in 0..D {
-            let mut weighted = [0.0; LANES];
-            for l in 0..LANES {
-                weighted[l] = r[l] * x[a][l];
-            }
+            let weighted = r.mul(x[a]);
             for b in 0..=a {
                 let t = a * (a + 1) / 2 + b;
-                for l in 0..LANES {
-                    cross[t][l] += weighted[l] * x[b][l];
-                }
+                cross[t] = cross[t].add(weighted.mul(x[b]));
             }
         }
     }
@@ -140,7 +134,7 @@ pub(super) fn moments_fixed<const D: usize>(
             let tail: f64 = (whole..n)
                 .map(|i| resp[i] * (columns[a * n + i] - m[a]) * (columns[b * n + i] - m[b]))
                 .sum();
-            let s = &cross[a * (a + 1) / 2 + b];
+            let s = cross[a * (a + 1) / 2 + b].to_array();
             let v = ((s[0] + s[1]) + (s[2] + s[3]) + tail) * inv_mass;
             cov_out[a * D + b] = v;
             cov_out[b * D + a] = v;
@@ -163,20 +157,13 @@ fn all_zero(weights: &[f64]) -> bool {
 /// Entries of the packed lower triangle of the largest fixed-dimension kernel (`d = 6`).
 const MAX_TRIANGLE: usize = 21;
 
-/// Samples `base..base + LANES` of the weights and of every column.
+/// Samples `base..base + LANES` of `values` in lanes.
 #[inline(always)]
-fn load_block<const D: usize>(
-    columns: &[f64],
-    resp: &[f64],
-    n: usize,
-    base: usize,
-    x: &mut [[f64; LANES]; D],
-    r: &mut [f64; LANES],
-) {
-    r.copy_from_slice(&resp[base..base + LANES]);
-    for (j, lanes) in x.iter_mut().enumerate() {
-        lanes.copy_from_slice(&columns[j * n + base..j * n + base + LANES]);
-    }
+fn block<V: F64x4>(values: &[f64], base: usize) -> V {
+    let lanes: &[f64; LANES] = values[base..base + LANES]
+        .try_into()
+        .expect("a block of LANES values");
+    V::load(lanes)
 }
 
 /// [`log_probs_fixed`] for any dimension, from centred columns: one elementwise pass per
@@ -352,14 +339,19 @@ mod tests {
     }
 
     /// Dispatches `moments_fixed` over the dimensions it is built for.
-    fn moments_fixed_any_d(columns: &[f64], resp: &[f64], mean: &mut [f64], cov: &mut [f64]) {
+    fn moments_fixed_any_d<V: F64x4>(
+        columns: &[f64],
+        resp: &[f64],
+        mean: &mut [f64],
+        cov: &mut [f64],
+    ) {
         match mean.len() {
-            1 => moments_fixed::<1>(columns, resp, 0.5, mean, cov),
-            2 => moments_fixed::<2>(columns, resp, 0.5, mean, cov),
-            3 => moments_fixed::<3>(columns, resp, 0.5, mean, cov),
-            4 => moments_fixed::<4>(columns, resp, 0.5, mean, cov),
-            5 => moments_fixed::<5>(columns, resp, 0.5, mean, cov),
-            _ => moments_fixed::<6>(columns, resp, 0.5, mean, cov),
+            1 => moments_fixed::<V, 1>(columns, resp, 0.5, mean, cov),
+            2 => moments_fixed::<V, 2>(columns, resp, 0.5, mean, cov),
+            3 => moments_fixed::<V, 3>(columns, resp, 0.5, mean, cov),
+            4 => moments_fixed::<V, 4>(columns, resp, 0.5, mean, cov),
+            5 => moments_fixed::<V, 5>(columns, resp, 0.5, mean, cov),
+            _ => moments_fixed::<V, 6>(columns, resp, 0.5, mean, cov),
         }
     }
 
@@ -384,7 +376,7 @@ mod tests {
                 }
             }
             let (mut mean, mut cov) = (vec![0.0; d], vec![0.0; d * d]);
-            moments_fixed_any_d(&columns, &resp, &mut mean, &mut cov);
+            moments_fixed_any_d::<crate::simd::Portable4>(&columns, &resp, &mut mean, &mut cov);
             let (mut mean_any, mut cov_any) = (vec![0.0; d], vec![0.0; d * d]);
             let (mut centred, mut weighted) = (vec![0.0; d * n], vec![0.0; n]);
             moments_any(

@@ -5,7 +5,9 @@ use super::kernels::{
     moments_fixed, sum,
 };
 use crate::kmeans::KMeans;
-use crate::simd::Isa;
+#[cfg(target_arch = "x86_64")]
+use crate::simd::Avx2x4;
+use crate::simd::{F64x4, Isa, Portable4};
 use crate::{GmmError, linalg};
 
 /// How many times one component may be re-seeded within one restart before the fit gives up.
@@ -254,7 +256,7 @@ impl Workspace {
         reseeded: &mut Vec<usize>,
     ) -> Result<(), GmmError> {
         match self.isa {
-            Isa::Portable => self.m_step_body(data, reg_covar, reseeded),
+            Isa::Portable => self.m_step_body::<Portable4>(data, reg_covar, reseeded),
             // SAFETY: `Isa::Avx2` is only chosen when the CPU has AVX2 and FMA.
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => unsafe { self.m_step_avx2(data, reg_covar, reseeded) },
@@ -270,11 +272,11 @@ impl Workspace {
         reg_covar: f64,
         reseeded: &mut Vec<usize>,
     ) -> Result<(), GmmError> {
-        self.m_step_body(data, reg_covar, reseeded)
+        self.m_step_body::<Avx2x4>(data, reg_covar, reseeded)
     }
 
     #[inline(always)]
-    fn m_step_body(
+    fn m_step_body<V: F64x4>(
         &mut self,
         data: &[f64],
         reg_covar: f64,
@@ -296,12 +298,12 @@ impl Workspace {
             let cov = &mut self.covariances[c * dd..(c + 1) * dd];
             let cols = &self.columns;
             match d {
-                1 => moments_fixed::<1>(cols, resp, inv_mass, mean, cov),
-                2 => moments_fixed::<2>(cols, resp, inv_mass, mean, cov),
-                3 => moments_fixed::<3>(cols, resp, inv_mass, mean, cov),
-                4 => moments_fixed::<4>(cols, resp, inv_mass, mean, cov),
-                5 => moments_fixed::<5>(cols, resp, inv_mass, mean, cov),
-                6 => moments_fixed::<6>(cols, resp, inv_mass, mean, cov),
+                1 => moments_fixed::<V, 1>(cols, resp, inv_mass, mean, cov),
+                2 => moments_fixed::<V, 2>(cols, resp, inv_mass, mean, cov),
+                3 => moments_fixed::<V, 3>(cols, resp, inv_mass, mean, cov),
+                4 => moments_fixed::<V, 4>(cols, resp, inv_mass, mean, cov),
+                5 => moments_fixed::<V, 5>(cols, resp, inv_mass, mean, cov),
+                6 => moments_fixed::<V, 6>(cols, resp, inv_mass, mean, cov),
                 _ => moments_any(
                     cols,
                     resp,
