@@ -97,15 +97,23 @@ impl KMeans {
         let tolerance = RELATIVE_TOLERANCE * mean_feature_variance(data, d);
         for _ in 0..MAX_LLOYD_ITERATIONS {
             self.assign(d, k, labels);
-            self.update_centres(data, d, k, labels);
+            let relocated = self.update_centres(data, d, k, labels);
             let shift: f64 = self
                 .centres
                 .iter()
                 .zip(&self.new_centres)
                 .map(|(a, b)| (a - b) * (a - b))
                 .sum();
+            let unchanged = labels == self.previous_labels.as_slice();
+            // The labels were assigned from `centres`; when no sample was moved and the new
+            // centres are the old ones bit for bit, the closing assignment below would
+            // reproduce them exactly: skip it.
+            let settled = unchanged && !relocated && same_bits(&self.centres, &self.new_centres);
             std::mem::swap(&mut self.centres, &mut self.new_centres);
-            if labels == self.previous_labels.as_slice() || shift <= tolerance {
+            if settled {
+                return;
+            }
+            if unchanged || shift <= tolerance {
                 break;
             }
             self.previous_labels.copy_from_slice(labels);
@@ -185,8 +193,9 @@ impl KMeans {
     }
 
     /// Means of the clusters into `new_centres`; an empty cluster takes the sample that is
-    /// farthest from its current centre, which leaves its old cluster.
-    fn update_centres(&mut self, data: &[f64], d: usize, k: usize, labels: &mut [usize]) {
+    /// farthest from its current centre, which leaves its old cluster. Returns whether a
+    /// cluster was empty (then `labels` may have changed and the means are not plain sums).
+    fn update_centres(&mut self, data: &[f64], d: usize, k: usize, labels: &mut [usize]) -> bool {
         self.new_centres.iter_mut().for_each(|v| *v = 0.0);
         self.counts.iter_mut().for_each(|c| *c = 0);
         for (x, &label) in data.chunks_exact(d).zip(labels.iter()) {
@@ -198,6 +207,7 @@ impl KMeans {
                 *s += v;
             }
         }
+        let relocated = self.counts[..k].contains(&0);
         for c in 0..k {
             if self.counts[c] > 0 {
                 continue;
@@ -237,7 +247,13 @@ impl KMeans {
                 .iter_mut()
                 .for_each(|v| *v *= inv);
         }
+        relocated
     }
+}
+
+/// Whether `a` and `b` hold the same values bit for bit (`0.0` and `-0.0` differ).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// `|x_i - point|^2` for every sample `i` of the `d x n` `columns` into `out`, summed over
@@ -295,6 +311,7 @@ fn mean_feature_variance(data: &[f64], d: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
@@ -337,6 +354,29 @@ mod tests {
         let mut sorted = labels.clone();
         sorted.sort_unstable();
         assert_eq!(sorted, vec![0, 1, 2, 3]);
+    }
+
+    proptest! {
+        /// The labels `cluster` returns are those its final centres assign, also when it
+        /// skips the closing assignment. Coordinates from a few small integers make ties,
+        /// duplicate samples and empty clusters (relocations) common.
+        #[test]
+        fn labels_are_those_of_the_final_centres(
+            (d, k, data) in (1usize..=3, 1usize..=8).prop_flat_map(|(d, k)| {
+                (Just(d), Just(k), proptest::collection::vec(0u8..4, d * k..=d * 40))
+            }),
+            seed in any::<u64>(),
+        ) {
+            let data: Vec<f64> = data.iter().map(|&v| f64::from(v)).collect();
+            let n = data.len() / d;
+            let data = &data[..n * d];
+            let mut kmeans = KMeans::default();
+            let mut labels = vec![0; n];
+            kmeans.cluster(data, d, k, &mut ChaCha8Rng::seed_from_u64(seed), &mut labels);
+            let mut reassigned = vec![0; n];
+            kmeans.assign(d, k, &mut reassigned);
+            prop_assert_eq!(labels, reassigned);
+        }
     }
 
     #[test]
