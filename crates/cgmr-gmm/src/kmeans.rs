@@ -23,6 +23,12 @@ pub(crate) struct KMeans {
     new_centres: Vec<f64>,
     counts: Vec<usize>,
     closest_sq: Vec<f64>,
+    /// Running sums of `closest_sq`, for drawing the seeding's candidates.
+    cumulative: Vec<f64>,
+    /// One row of distances per candidate of a seeding step.
+    trial_sq: Vec<f64>,
+    trial_candidates: Vec<usize>,
+    trial_potentials: Vec<f64>,
     candidate_sq: Vec<f64>,
     best_sq: Vec<f64>,
     previous_labels: Vec<usize>,
@@ -124,6 +130,11 @@ impl KMeans {
 
     /// Greedy k-means++ (Arthur & Vassilvitskii; scikit-learn's variant with several
     /// candidates per step, keeping the one that lowers the potential most).
+    ///
+    /// The candidates of one step are drawn from the same distances, so they are drawn
+    /// first (the random draws in the same order), from prefix sums made once, and their
+    /// potentials are then summed side by side: the same sums in the same order as one
+    /// candidate at a time, but independent chains of additions that overlap.
     #[inline(always)]
     fn seed_plus_plus<R: Rng>(&mut self, data: &[f64], d: usize, k: usize, rng: &mut R) {
         let n = data.len() / d;
@@ -134,31 +145,45 @@ impl KMeans {
         self.closest_sq.resize(n, 0.0);
         distances_to(&self.columns, n, first_row, &mut self.closest_sq);
         let mut potential: f64 = self.closest_sq.iter().sum();
-        self.candidate_sq.resize(n, 0.0);
-        self.best_sq.resize(n, 0.0);
+        self.cumulative.resize(n, 0.0);
+        // `trials <= 2 + ln(MAX_COMPONENTS)` and `n` is the data's: a bounded buffer.
+        self.trial_sq.resize(trials * n, 0.0);
+        self.trial_candidates.resize(trials, 0);
+        self.trial_potentials.resize(trials, 0.0);
 
         for c in 1..k {
-            let mut best: Option<(usize, f64)> = None;
-            for _ in 0..trials {
+            let mut running = 0.0;
+            for (sum, w) in self.cumulative.iter_mut().zip(&self.closest_sq) {
+                running += w;
+                *sum = running;
+            }
+            for (candidate, row_sq) in self
+                .trial_candidates
+                .iter_mut()
+                .zip(self.trial_sq.chunks_exact_mut(n))
+            {
                 let target = rng.random::<f64>() * potential;
-                let candidate = sample_by_cumulative(&self.closest_sq, target);
-                let row = &data[candidate * d..(candidate + 1) * d];
-                distances_to(&self.columns, n, row, &mut self.candidate_sq);
-                let mut candidate_potential = 0.0;
-                for (out, closest) in self.candidate_sq.iter_mut().zip(&self.closest_sq) {
-                    *out = out.min(*closest);
-                    candidate_potential += *out;
-                }
-                if best.is_none_or(|(_, p)| candidate_potential < p) {
-                    best = Some((candidate, candidate_potential));
-                    std::mem::swap(&mut self.best_sq, &mut self.candidate_sq);
+                *candidate = first_above(&self.cumulative, target);
+                let row = &data[*candidate * d..(*candidate + 1) * d];
+                distances_to(&self.columns, n, row, row_sq);
+            }
+            clip_and_sum(
+                &mut self.trial_sq,
+                &self.closest_sq,
+                &mut self.trial_potentials,
+            );
+            // The first candidate with the lowest potential, as a strict `<` in draw order.
+            let mut best = 0;
+            for t in 1..trials {
+                if self.trial_potentials[t] < self.trial_potentials[best] {
+                    best = t;
                 }
             }
-            // `trials >= 2`, so a candidate was always drawn.
-            let (chosen, chosen_potential) = best.unwrap_or((0, potential));
+            let chosen = self.trial_candidates[best];
             self.centres[c * d..(c + 1) * d].copy_from_slice(&data[chosen * d..(chosen + 1) * d]);
-            std::mem::swap(&mut self.closest_sq, &mut self.best_sq);
-            potential = chosen_potential;
+            self.closest_sq
+                .copy_from_slice(&self.trial_sq[best * n..(best + 1) * n]);
+            potential = self.trial_potentials[best];
         }
     }
 
@@ -279,16 +304,43 @@ fn distances_to(columns: &[f64], n: usize, point: &[f64], out: &mut [f64]) {
 }
 
 /// Index of the first sample whose cumulative weight exceeds `target` (the last one if
-/// rounding leaves `target` at the total).
-fn sample_by_cumulative(weights: &[f64], target: f64) -> usize {
-    let mut cumulative = 0.0;
-    for (i, w) in weights.iter().enumerate() {
-        cumulative += w;
-        if cumulative > target {
-            return i;
+/// rounding leaves `target` at the total, or if `target` is NaN), given the running sums
+/// of non-negative weights: they never decrease, so "exceeds" holds from some index on and
+/// a binary search finds it.
+fn first_above(cumulative: &[f64], target: f64) -> usize {
+    // `!gt`: a NaN target is never exceeded.
+    let i = cumulative.partition_point(|&sum| !sum.gt(&target));
+    i.min(cumulative.len() - 1)
+}
+
+/// For each row of `rows` (one row of `closest.len()` distances per candidate), the
+/// elementwise minimum with `closest` in place, and the row's sum in order into `sums`.
+/// Four rows at a time: four independent chains of additions.
+fn clip_and_sum(rows: &mut [f64], closest: &[f64], sums: &mut [f64]) {
+    let n = closest.len();
+    for (rows, sums) in rows.chunks_mut(4 * n).zip(sums.chunks_mut(4)) {
+        match sums.len() {
+            4 => clip_and_sum_lockstep::<4>(rows, closest, sums),
+            3 => clip_and_sum_lockstep::<3>(rows, closest, sums),
+            2 => clip_and_sum_lockstep::<2>(rows, closest, sums),
+            _ => clip_and_sum_lockstep::<1>(rows, closest, sums),
         }
     }
-    weights.len() - 1
+}
+
+#[inline(always)]
+fn clip_and_sum_lockstep<const T: usize>(rows: &mut [f64], closest: &[f64], sums: &mut [f64]) {
+    let n = closest.len();
+    let rows = &mut rows[..T * n];
+    let mut acc = [0.0; T];
+    for (i, &c) in closest.iter().enumerate() {
+        for t in 0..T {
+            let v = rows[t * n + i].min(c);
+            rows[t * n + i] = v;
+            acc[t] += v;
+        }
+    }
+    sums[..T].copy_from_slice(&acc);
 }
 
 /// Mean over the features of each feature's (population) variance.
@@ -379,10 +431,98 @@ mod tests {
         }
     }
 
+    /// The seeding one candidate at a time, each drawn by a linear scan of the running sum:
+    /// what `seed_plus_plus` must reproduce bit for bit.
+    fn seed_one_at_a_time(data: &[f64], d: usize, k: usize, rng: &mut ChaCha8Rng) -> Vec<f64> {
+        let n = data.len() / d;
+        let row = |i: usize| &data[i * d..(i + 1) * d];
+        let distances =
+            |p: &[f64]| -> Vec<f64> { (0..n).map(|i| squared_distance(row(i), p)).collect() };
+        let trials = 2 + (k as f64).ln().floor() as usize;
+        let first = rng.random_range(0..n);
+        let mut centres = row(first).to_vec();
+        let mut closest = distances(row(first));
+        let mut potential: f64 = closest.iter().sum();
+        for _ in 1..k {
+            let mut best: Option<(usize, f64, Vec<f64>)> = None;
+            for _ in 0..trials {
+                let target = rng.random::<f64>() * potential;
+                let mut running = 0.0;
+                let candidate = closest
+                    .iter()
+                    .position(|w| {
+                        running += w;
+                        running > target
+                    })
+                    .unwrap_or(n - 1);
+                let mut clipped = distances(row(candidate));
+                let mut sum = 0.0;
+                for (v, c) in clipped.iter_mut().zip(&closest) {
+                    *v = v.min(*c);
+                    sum += *v;
+                }
+                if best.as_ref().is_none_or(|(_, p, _)| sum < *p) {
+                    best = Some((candidate, sum, clipped));
+                }
+            }
+            let (chosen, sum, clipped) = best.unwrap();
+            centres.extend_from_slice(row(chosen));
+            closest = clipped;
+            potential = sum;
+        }
+        centres
+    }
+
+    proptest! {
+        /// The seeding equals the one-candidate-at-a-time version bit for bit, on data with
+        /// ties and duplicates (small integers) or spread over many magnitudes.
+        #[test]
+        fn seeding_equals_one_candidate_at_a_time(
+            (d, k, data) in (1usize..=4, 1usize..=16).prop_flat_map(|(d, k)| {
+                let value = prop_oneof![
+                    (0u8..4).prop_map(f64::from),
+                    (-1e3f64..1e3),
+                    (-30i32..30).prop_map(|e| 10f64.powi(e)),
+                ];
+                (Just(d), Just(k), proptest::collection::vec(value, d * k..=d * 60))
+            }),
+            seed in any::<u64>(),
+        ) {
+            let n = data.len() / d;
+            let data = &data[..n * d];
+            let mut columns = vec![0.0; n * d];
+            for (i, x) in data.chunks_exact(d).enumerate() {
+                for (j, v) in x.iter().enumerate() {
+                    columns[j * n + i] = *v;
+                }
+            }
+            let mut fast = KMeans {
+                columns,
+                centres: vec![0.0; k * d],
+                ..KMeans::default()
+            };
+            fast.seed_plus_plus(data, d, k, &mut ChaCha8Rng::seed_from_u64(seed));
+            let expected = seed_one_at_a_time(data, d, k, &mut ChaCha8Rng::seed_from_u64(seed));
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&fast.centres), bits(&expected));
+        }
+    }
+
     #[test]
     fn cumulative_sampling_skips_zero_weights() {
-        assert_eq!(sample_by_cumulative(&[0.0, 0.0, 1.0, 1.0], 0.0), 2);
-        assert_eq!(sample_by_cumulative(&[1.0, 1.0], 1.5), 1);
-        assert_eq!(sample_by_cumulative(&[1.0, 1.0], 2.0), 1);
+        let sums = |w: &[f64]| {
+            let mut running = 0.0;
+            w.iter()
+                .map(|v| {
+                    running += v;
+                    running
+                })
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(first_above(&sums(&[0.0, 0.0, 1.0, 1.0]), 0.0), 2);
+        assert_eq!(first_above(&sums(&[1.0, 1.0]), 1.5), 1);
+        assert_eq!(first_above(&sums(&[1.0, 1.0]), 2.0), 1);
+        assert_eq!(first_above(&sums(&[1.0, 1.0]), f64::NAN), 1);
+        assert_eq!(first_above(&sums(&[f64::INFINITY, 1.0]), 5.0), 0);
     }
 }
