@@ -71,8 +71,11 @@ pub(super) fn log_probs_fixed<const D: usize>(
 }
 
 /// Weighted mean and covariance (lower triangle mirrored, before regularisation) of the
-/// samples with weights `resp` and `inv_mass = 1 / total weight`, for a dimension known at
-/// compile time: two passes, `LANES` samples at a time.
+/// samples with weights `resp`, for a dimension known at compile time: two passes, `LANES`
+/// samples at a time. The first pass also sums the weights, bit for bit as [`sum`] does
+/// (the same partial sums; the blocks it skips add `+0`); `inverse_mass` maps that total to
+/// `1 / mass`, or to `None` to stop there (a collapsed component: nothing is written).
+/// Returns the total, or `None` when stopped.
 ///
 /// Every sum has `LANES` interleaved partial sums (sample `i` goes to partial sum `i % LANES`),
 /// combined as `(s0 + s1) + (s2 + s3)`, then the leftover samples' sum: a fixed order,
@@ -88,22 +91,28 @@ pub(super) fn log_probs_fixed<const D: usize>(
 pub(super) fn moments_fixed<V: F64x4, const D: usize>(
     columns: &[f64],
     resp: &[f64],
-    inv_mass: f64,
+    inverse_mass: impl FnOnce(f64) -> Option<f64>,
     mean_out: &mut [f64],
     cov_out: &mut [f64],
-) {
+) -> Option<f64> {
     let n = resp.len();
     let whole = n - n % LANES;
     let mut sums = [V::splat(0.0); D];
+    let mut mass = V::splat(0.0);
     for base in (0..whole).step_by(LANES) {
         if all_zero(&resp[base..base + LANES]) {
             continue;
         }
         let r = block::<V>(resp, base);
+        mass = mass.add(r);
         for j in 0..D {
             sums[j] = sums[j].add(r.mul(block::<V>(&columns[j * n..], base)));
         }
     }
+    let mass_tail: f64 = resp[whole..].iter().sum();
+    let partial = mass.to_array();
+    let total = (partial[0] + partial[1]) + (partial[2] + partial[3]) + mass_tail;
+    let inv_mass = inverse_mass(total)?;
     let mut m = [0.0; D];
     for j in 0..D {
         let tail: f64 = (whole..n).map(|i| resp[i] * columns[j * n + i]).sum();
@@ -141,6 +150,7 @@ pub(super) fn moments_fixed<V: F64x4, const D: usize>(
         }
     }
     mean_out.copy_from_slice(&m);
+    Some(total)
 }
 
 /// Whether every weight of a block is exactly 0, so that the block adds nothing to the
@@ -344,14 +354,15 @@ mod tests {
         resp: &[f64],
         mean: &mut [f64],
         cov: &mut [f64],
-    ) {
+    ) -> Option<f64> {
+        let half = |_| Some(0.5);
         match mean.len() {
-            1 => moments_fixed::<V, 1>(columns, resp, 0.5, mean, cov),
-            2 => moments_fixed::<V, 2>(columns, resp, 0.5, mean, cov),
-            3 => moments_fixed::<V, 3>(columns, resp, 0.5, mean, cov),
-            4 => moments_fixed::<V, 4>(columns, resp, 0.5, mean, cov),
-            5 => moments_fixed::<V, 5>(columns, resp, 0.5, mean, cov),
-            _ => moments_fixed::<V, 6>(columns, resp, 0.5, mean, cov),
+            1 => moments_fixed::<V, 1>(columns, resp, half, mean, cov),
+            2 => moments_fixed::<V, 2>(columns, resp, half, mean, cov),
+            3 => moments_fixed::<V, 3>(columns, resp, half, mean, cov),
+            4 => moments_fixed::<V, 4>(columns, resp, half, mean, cov),
+            5 => moments_fixed::<V, 5>(columns, resp, half, mean, cov),
+            _ => moments_fixed::<V, 6>(columns, resp, half, mean, cov),
         }
     }
 
@@ -376,7 +387,13 @@ mod tests {
                 }
             }
             let (mut mean, mut cov) = (vec![0.0; d], vec![0.0; d * d]);
-            moments_fixed_any_d::<crate::simd::Portable4>(&columns, &resp, &mut mean, &mut cov);
+            let total =
+                moments_fixed_any_d::<crate::simd::Portable4>(&columns, &resp, &mut mean, &mut cov);
+            assert_eq!(
+                total.map(f64::to_bits),
+                Some(sum(&resp).to_bits()),
+                "total weight"
+            );
             let (mut mean_any, mut cov_any) = (vec![0.0; d], vec![0.0; d * d]);
             let (mut centred, mut weighted) = (vec![0.0; d * n], vec![0.0; n]);
             moments_any(

@@ -285,35 +285,49 @@ impl Workspace {
         let (n, d, k) = (self.n, self.d, self.k);
         let dd = d * d;
         self.collapsed.clear();
+        let floor = MASS_FLOOR * n as f64;
+        // `1 / mass`, or `None` for a component too light to re-estimate (collapsed).
+        let inverse_mass = |raw_mass: f64| {
+            if raw_mass < floor {
+                None
+            } else {
+                Some(1.0 / (raw_mass + MASS_FLOOR))
+            }
+        };
         for c in 0..k {
             let resp = &self.resp[c * n..(c + 1) * n];
-            let raw_mass = sum(resp);
-            if raw_mass < MASS_FLOOR * n as f64 {
-                self.collapsed.push(c);
-                continue;
-            }
-            let mass = raw_mass + MASS_FLOOR;
-            let inv_mass = 1.0 / mass;
             let mean = &mut self.means[c * d..(c + 1) * d];
             let cov = &mut self.covariances[c * dd..(c + 1) * dd];
             let cols = &self.columns;
-            match d {
-                1 => moments_fixed::<V, 1>(cols, resp, inv_mass, mean, cov),
-                2 => moments_fixed::<V, 2>(cols, resp, inv_mass, mean, cov),
-                3 => moments_fixed::<V, 3>(cols, resp, inv_mass, mean, cov),
-                4 => moments_fixed::<V, 4>(cols, resp, inv_mass, mean, cov),
-                5 => moments_fixed::<V, 5>(cols, resp, inv_mass, mean, cov),
-                6 => moments_fixed::<V, 6>(cols, resp, inv_mass, mean, cov),
-                _ => moments_any(
-                    cols,
-                    resp,
-                    inv_mass,
-                    mean,
-                    cov,
-                    &mut self.centred,
-                    &mut self.whitened,
-                ),
-            }
+            // The fixed-dimension kernels sum the weights in their first pass.
+            let raw_mass = match d {
+                1 => moments_fixed::<V, 1>(cols, resp, inverse_mass, mean, cov),
+                2 => moments_fixed::<V, 2>(cols, resp, inverse_mass, mean, cov),
+                3 => moments_fixed::<V, 3>(cols, resp, inverse_mass, mean, cov),
+                4 => moments_fixed::<V, 4>(cols, resp, inverse_mass, mean, cov),
+                5 => moments_fixed::<V, 5>(cols, resp, inverse_mass, mean, cov),
+                6 => moments_fixed::<V, 6>(cols, resp, inverse_mass, mean, cov),
+                _ => {
+                    let raw_mass = sum(resp);
+                    inverse_mass(raw_mass).map(|inv_mass| {
+                        moments_any(
+                            cols,
+                            resp,
+                            inv_mass,
+                            mean,
+                            cov,
+                            &mut self.centred,
+                            &mut self.whitened,
+                        );
+                        raw_mass
+                    })
+                }
+            };
+            let Some(raw_mass) = raw_mass else {
+                self.collapsed.push(c);
+                continue;
+            };
+            let mass = raw_mass + MASS_FLOOR;
             for i in 0..d {
                 cov[i * d + i] += reg_covar;
             }
