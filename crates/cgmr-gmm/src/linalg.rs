@@ -7,6 +7,9 @@
 ///
 /// Returns `false` when `a` is not numerically positive definite (a pivot that is not
 /// strictly positive and finite); `l` is then unspecified.
+// Inlined so that a caller with a constant `d` (see [`cholesky_and_inverse_fixed`]) gets
+// the loops unrolled.
+#[inline(always)]
 pub(crate) fn cholesky(a: &[f64], d: usize, l: &mut [f64]) -> bool {
     debug_assert!(a.len() >= d * d && l.len() >= d * d);
     for i in 0..d {
@@ -33,6 +36,7 @@ pub(crate) fn cholesky(a: &[f64], d: usize, l: &mut [f64]) -> bool {
 }
 
 /// Inverse of a lower-triangular matrix with a positive diagonal (`d x d`, row-major).
+#[inline(always)]
 pub(crate) fn invert_lower(l: &[f64], d: usize, out: &mut [f64]) {
     debug_assert!(l.len() >= d * d && out.len() >= d * d);
     for j in 0..d {
@@ -48,6 +52,21 @@ pub(crate) fn invert_lower(l: &[f64], d: usize, out: &mut [f64]) {
             out[i * d + j] = -s / l[i * d + i];
         }
     }
+}
+
+/// [`cholesky`] of `a` into `l`, then [`invert_lower`] of `l` into `inverse` (skipped when
+/// the factorisation fails), for a dimension known at compile time: the same operations in
+/// the same order, with the loops unrolled.
+pub(crate) fn cholesky_and_inverse_fixed<const D: usize>(
+    a: &[f64],
+    l: &mut [f64],
+    inverse: &mut [f64],
+) -> bool {
+    if !cholesky(a, D, l) {
+        return false;
+    }
+    invert_lower(l, D, inverse);
+    true
 }
 
 /// `ln det(a)` from the lower Cholesky factor `l` of `a`.

@@ -232,12 +232,15 @@ impl Workspace {
         for ((ll, s), m) in self
             .sample_ll
             .iter_mut()
-            .zip(row_sum.iter_mut())
+            .zip(row_sum.iter())
             .zip(row_max.iter())
         {
-            // The maximum term is exp(0) = 1, so the sum is >= 1: no division by zero.
             *ll = m + s.ln();
             total += *ll;
+        }
+        // Apart from the loop that calls libm's `ln`, so that the divisions vectorise. The
+        // maximum term is exp(0) = 1, so each sum is >= 1: no division by zero.
+        for s in row_sum.iter_mut() {
             *s = 1.0 / *s;
         }
         for c in 0..k {
@@ -332,15 +335,28 @@ impl Workspace {
                 cov[i * d + i] += reg_covar;
             }
             self.weights[c] = mass / n as f64;
-            if !linalg::cholesky(cov, d, &mut self.factor) {
+            let (factor, precision) = (
+                &mut self.factor,
+                &mut self.precision_cholesky[c * dd..(c + 1) * dd],
+            );
+            let factored = match d {
+                1 => linalg::cholesky_and_inverse_fixed::<1>(cov, factor, precision),
+                2 => linalg::cholesky_and_inverse_fixed::<2>(cov, factor, precision),
+                3 => linalg::cholesky_and_inverse_fixed::<3>(cov, factor, precision),
+                4 => linalg::cholesky_and_inverse_fixed::<4>(cov, factor, precision),
+                5 => linalg::cholesky_and_inverse_fixed::<5>(cov, factor, precision),
+                6 => linalg::cholesky_and_inverse_fixed::<6>(cov, factor, precision),
+                _ => {
+                    linalg::cholesky(cov, d, factor) && {
+                        linalg::invert_lower(factor, d, precision);
+                        true
+                    }
+                }
+            };
+            if !factored {
                 self.collapsed.push(c);
                 continue;
             }
-            linalg::invert_lower(
-                &self.factor,
-                d,
-                &mut self.precision_cholesky[c * dd..(c + 1) * dd],
-            );
             self.log_normalisers[c] = log_normaliser(&self.factor, d);
         }
         if self.collapsed.is_empty() {
