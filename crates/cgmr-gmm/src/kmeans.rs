@@ -87,11 +87,7 @@ impl KMeans {
     ) {
         let n = data.len() / d;
         self.columns.resize(n * d, 0.0);
-        for (i, x) in data.chunks_exact(d).enumerate() {
-            for (j, v) in x.iter().enumerate() {
-                self.columns[j * n + i] = *v;
-            }
-        }
+        crate::linalg::transpose_into(data, d, &mut self.columns);
         debug_assert!(k >= 1 && k <= n && labels.len() == n);
         self.centres.resize(k * d, 0.0);
         self.new_centres.resize(k * d, 0.0);
@@ -491,11 +487,7 @@ mod tests {
             let n = data.len() / d;
             let data = &data[..n * d];
             let mut columns = vec![0.0; n * d];
-            for (i, x) in data.chunks_exact(d).enumerate() {
-                for (j, v) in x.iter().enumerate() {
-                    columns[j * n + i] = *v;
-                }
-            }
+            crate::linalg::transpose_into(data, d, &mut columns);
             let mut fast = KMeans {
                 columns,
                 centres: vec![0.0; k * d],

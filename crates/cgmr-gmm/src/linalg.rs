@@ -3,6 +3,18 @@
 //! faer's per-call overhead dominates at d = 2..4, and these run once per component per EM
 //! iteration or once per model, so plain loops are both faster and simpler here.
 
+/// The `n x d` row-major `data` as its `d` columns of `n` samples (`d x n` row-major) into
+/// `columns`: the layout the EM and k-means kernels vectorise across samples.
+pub(crate) fn transpose_into(data: &[f64], d: usize, columns: &mut [f64]) {
+    let n = data.len() / d;
+    debug_assert!(columns.len() >= n * d);
+    for (i, x) in data.chunks_exact(d).enumerate() {
+        for (j, v) in x.iter().enumerate() {
+            columns[j * n + i] = *v;
+        }
+    }
+}
+
 /// Lower Cholesky factor `l` of the symmetric matrix `a` (both `d x d`, row-major).
 ///
 /// Returns `false` when `a` is not numerically positive definite (a pivot that is not

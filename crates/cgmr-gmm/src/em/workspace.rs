@@ -107,12 +107,7 @@ impl Workspace {
 
     /// Copies the row-major `data` into `columns`.
     pub(super) fn load_columns(&mut self, data: &[f64]) {
-        let (n, d) = (self.n, self.d);
-        for (i, x) in data.chunks_exact(d).enumerate() {
-            for (j, v) in x.iter().enumerate() {
-                self.columns[j * n + i] = *v;
-            }
-        }
+        linalg::transpose_into(data, self.d, &mut self.columns);
     }
 
     pub(super) fn compute_pooled(&mut self, data: &[f64], reg_covar: f64) -> Result<(), GmmError> {
