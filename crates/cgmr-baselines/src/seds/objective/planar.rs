@@ -159,19 +159,39 @@ impl Planar {
 /// `z = L^-1 (x - mu)` for a group, and `|z|^2`.
 #[inline(always)]
 fn whiten(g: &Group, x: [f64; 2], t: &mut Terms) -> Lanes {
-    let mut zz = [0.0; LANES];
+    // One quantity at a time over the lanes, so that each is one instruction in the wide
+    // build (a loop over the lanes doing both rows gave scalar divisions).
+    let (mut z0, mut z1, mut zz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
     for l in 0..LANES {
-        let z0 = (x[0] - g.mu0[l] - NO_TERMS) / g.l00[l];
-        let z1 = (x[1] - g.mu1[l] - g.l10[l] * z0) / g.l11[l];
-        zz[l] = z0 * z0 + z1 * z1;
-        (t.z0[l], t.z1[l]) = (z0, z1);
+        z0[l] = (x[0] - g.mu0[l] - NO_TERMS) / g.l00[l];
     }
+    for l in 0..LANES {
+        z1[l] = (x[1] - g.mu1[l] - g.l10[l] * z0[l]) / g.l11[l];
+    }
+    for l in 0..LANES {
+        zz[l] = z0[l] * z0[l] + z1[l] * z1[l];
+    }
+    (t.z0, t.z1) = (z0, z1);
     zz
 }
 
-/// `L^-T z` for a group.
+/// `L^-T z` for a group. The wide build divides the four lanes at once, whatever the caller
+/// does with them: written as a loop over the lanes, each lane's two divisions were moved
+/// into the caller's branch for that lane (`add`), as scalar divisions.
 #[inline(always)]
-fn unwhiten(l00: &Lanes, l10: &Lanes, l11: &Lanes, z0: &Lanes, z1: &Lanes) -> (Lanes, Lanes) {
+fn unwhiten<const WIDE: bool>(
+    l00: &Lanes,
+    l10: &Lanes,
+    l11: &Lanes,
+    z0: &Lanes,
+    z1: &Lanes,
+) -> (Lanes, Lanes) {
+    #[cfg(target_arch = "x86_64")]
+    if WIDE {
+        // SAFETY: `WIDE` is only set by the builds compiled with AVX2 and FMA, which run
+        // after both were detected.
+        return unsafe { unwhiten_avx2(l00, l10, l11, z0, z1) };
+    }
     let (mut g0, mut g1) = ([0.0; LANES], [0.0; LANES]);
     for l in 0..LANES {
         g1[l] = (z1[l] - NO_TERMS) / l11[l];
@@ -180,11 +200,39 @@ fn unwhiten(l00: &Lanes, l10: &Lanes, l11: &Lanes, z0: &Lanes, z1: &Lanes) -> (L
     (g0, g1)
 }
 
+/// [`unwhiten`] in AVX2 registers: the same operations in the same order, none fused.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[inline]
+fn unwhiten_avx2(l00: &Lanes, l10: &Lanes, l11: &Lanes, z0: &Lanes, z1: &Lanes) -> (Lanes, Lanes) {
+    use std::arch::x86_64::{_mm256_div_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd};
+    use std::arch::x86_64::{_mm256_storeu_pd, _mm256_sub_pd};
+    let (mut g0, mut g1) = ([0.0; LANES], [0.0; LANES]);
+    // SAFETY: every pointer is that of a whole `[f64; 4]`.
+    unsafe {
+        let load = |a: &Lanes| _mm256_loadu_pd(a.as_ptr());
+        let g1v = _mm256_div_pd(_mm256_sub_pd(load(z1), _mm256_set1_pd(NO_TERMS)), load(l11));
+        let g0v = _mm256_div_pd(
+            _mm256_sub_pd(load(z0), _mm256_mul_pd(load(l10), g1v)),
+            load(l00),
+        );
+        _mm256_storeu_pd(g0.as_mut_ptr(), g0v);
+        _mm256_storeu_pd(g1.as_mut_ptr(), g1v);
+    }
+    (g0, g1)
+}
+
 /// The position sums of a group with weights `r`: `r L^-T z` and `r L^-T z z^T`, for the
 /// lanes whose component's weight is not 0 (`on`).
 #[inline(always)]
-fn add_position(g: &Group, t: &Terms, r: &Lanes, on: &[bool; LANES], s: &mut Sums) {
-    let (g0, g1) = unwhiten(&g.l00, &g.l10, &g.l11, &t.z0, &t.z1);
+fn add_position<const WIDE: bool>(
+    g: &Group,
+    t: &Terms,
+    r: &Lanes,
+    on: &[bool; LANES],
+    s: &mut Sums,
+) {
+    let (g0, g1) = unwhiten::<WIDE>(&g.l00, &g.l10, &g.l11, &t.z0, &t.z1);
     for l in 0..LANES {
         let on = on[l];
         let (z0, z1) = (t.z0[l], t.z1[l]);
@@ -227,19 +275,25 @@ impl SedsProblem {
             let (x, v) = ([x[0], x[1]], [v[0], v[1]]);
             for (g, t) in p.groups.iter().zip(p.terms.iter_mut()) {
                 let zz = whiten(g, x, t);
+                // `w = D^-1 e` one quantity at a time, as in `whiten`.
+                let (mut w0, mut w1) = ([0.0; LANES], [0.0; LANES]);
                 for l in 0..LANES {
                     let e0 = v[0] - (g.a00[l] * x[0] + g.a01[l] * x[1]);
+                    w0[l] = (e0 - NO_TERMS) / g.d00[l];
+                }
+                for l in 0..LANES {
                     let e1 = v[1] - (g.a10[l] * x[0] + g.a11[l] * x[1]);
-                    let w0 = (e0 - NO_TERMS) / g.d00[l];
-                    let w1 = (e1 - g.d10[l] * w0) / g.d11[l];
-                    let ww = w0 * w0 + w1 * w1;
+                    w1[l] = (e1 - g.d10[l] * w0[l]) / g.d11[l];
+                }
+                for l in 0..LANES {
+                    let ww = w0[l] * w0[l] + w1[l] * w1[l];
                     t.log_weight[l] = g.log_prior[l]
                         - 0.5 * (zz[l] + ww)
                         - g.l_log_det[l]
                         - g.d_log_det[l]
                         - log_normaliser;
-                    (t.w0[l], t.w1[l]) = (w0, w1);
                 }
+                (t.w0, t.w1) = (w0, w1);
             }
             let max = p.log_weights(k).fold(f64::NEG_INFINITY, f64::max);
             for (t, e) in p.terms.iter().zip(&mut p.weights) {
@@ -257,8 +311,8 @@ impl SedsProblem {
                     // Every sum of the group would stay as it is.
                     continue;
                 }
-                add_position(g, t, r, &on, s);
-                let (h0, h1) = unwhiten(&g.d00, &g.d10, &g.d11, &t.w0, &t.w1);
+                add_position::<WIDE>(g, t, r, &on, s);
+                let (h0, h1) = unwhiten::<WIDE>(&g.d00, &g.d10, &g.d11, &t.w0, &t.w1);
                 for l in 0..LANES {
                     let (on, r) = (on[l], r[l]);
                     let (w0, w1) = (t.w0[l], t.w1[l]);
@@ -318,12 +372,19 @@ impl SedsProblem {
                 *h = exp_group::<WIDE>(t.log_weight.map(|logw| logw - max));
             }
             let sum: f64 = p.weights.iter().flatten().take(k).sum();
+            // A group's four divisions in one instruction, apart from the sums in order. The
+            // lanes past the last component stay 0: `sum` is at least its largest term,
+            // `exp(0) = 1` (or NaN, and then so is every result).
+            for h in &mut p.weights {
+                for l in 0..LANES {
+                    h[l] /= sum;
+                }
+            }
             let (mut f0, mut f1) = (0.0, 0.0);
             for j in 0..k {
-                let (t, h) = (&p.terms[j / LANES], &mut p.weights[j / LANES][j % LANES]);
-                *h /= sum;
-                f0 += *h * t.w0[j % LANES];
-                f1 += *h * t.w1[j % LANES];
+                let (t, h) = (&p.terms[j / LANES], p.weights[j / LANES][j % LANES]);
+                f0 += h * t.w0[j % LANES];
+                f1 += h * t.w1[j % LANES];
             }
             let (res0, res1) = (f0 - v[0], f1 - v[1]);
             loss += res0 * res0;
@@ -344,7 +405,7 @@ impl SedsProblem {
                     add(on, &mut s.slope[3][l], h * r1 * x[1]);
                     cw[l] = h * (r0 * (t.w0[l] - f0) + r1 * (t.w1[l] - f1));
                 }
-                add_position(g, t, &cw, &on, s);
+                add_position::<WIDE>(g, t, &cw, &on, s);
                 for l in 0..LANES {
                     add(on[l], &mut s.weight[l], cw[l]);
                 }
