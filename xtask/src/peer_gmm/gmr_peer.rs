@@ -63,8 +63,8 @@ fn unit(state: &mut u64) -> f64 {
     (z >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// Our batch prediction of every point of `x`, timed. The one place to switch to
-/// `Gmr::predict_many` when it lands.
+/// Our batch prediction of every point of `x` (`Gmr::predict_batch`: four points across
+/// the SIMD lanes), timed.
 pub(super) fn our_batch(gmr: &Gmr, x: &[f64], out: &mut [f64]) -> Result<Sample, PeerError> {
     let (result, sample) = timed(|| gmr.predict_batch(x, out));
     result.map_err(PeerError::Gmr)?;
