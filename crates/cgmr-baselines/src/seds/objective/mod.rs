@@ -241,9 +241,13 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     fn random_problem(objective: Objective, k: usize) -> (SedsProblem, Vec<f64>) {
+        random_problem_from(objective, k, 7)
+    }
+
+    fn random_problem_from(objective: Objective, k: usize, seed: u64) -> (SedsProblem, Vec<f64>) {
         let set = TrainingSet::from_demos(&spiral_demos()).unwrap();
         let problem = SedsProblem::new(&set, Parametrisation::new(2, k, 1e-3), objective);
-        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let theta = (0..problem.param.n_parameters())
             .map(|_| rng.random_range(-0.8..0.8))
             .collect();
@@ -282,36 +286,58 @@ mod tests {
         for objective in [Objective::Likelihood, Objective::Mse] {
             // One group of lanes filled, then two with padding.
             for (k, spread) in [(4, 0.8), (4, 30.0), (7, 0.8), (7, 30.0)] {
-                let (problem, theta) = random_problem(objective, k);
-                let theta: Vec<f64> = theta.iter().map(|t| t * spread).collect();
-                let ws = &mut *problem.workspace.borrow_mut();
-                problem.param.decode_into(&theta, &mut ws.comps);
-                let (planar, general) = match objective {
-                    Objective::Likelihood => (
-                        problem.likelihood_sums_planar(ws),
-                        (ws.acc.clone(), problem.likelihood_sums(2, ws)),
-                    ),
-                    Objective::Mse => (
-                        problem.mse_sums_planar(ws),
-                        (ws.acc.clone(), problem.mse_sums(2, ws)),
-                    ),
-                };
-                let (planar_acc, general_total) = general;
-                assert_eq!(planar.to_bits(), general_total.to_bits(), "{objective:?}");
-                let bits = |a: &Accumulators| {
-                    [&a.weight, &a.mean, &a.factor, &a.slope, &a.noise]
-                        .into_iter()
-                        .flatten()
-                        .map(|v| v.to_bits())
-                        .collect::<Vec<_>>()
-                };
-                assert_eq!(
-                    bits(&planar_acc),
-                    bits(&ws.acc),
-                    "{objective:?} {k} {spread}"
-                );
+                check_planar_sums(objective, k, 7, spread);
             }
         }
+    }
+
+    proptest::proptest! {
+        /// The same on random parameters: any `K` up to four groups (full and partial),
+        /// spreads from components that all overlap to ones where most weights are 0 at
+        /// most samples (the per-lane branches), and groups where every lane is on.
+        #[test]
+        fn planar_sums_are_the_general_sums_on_random_parameters(
+            seed in proptest::prelude::any::<u64>(),
+            k in 1usize..=16,
+            log_spread in -2.0f64..1.7,
+            mse in proptest::prelude::any::<bool>(),
+        ) {
+            let objective = if mse { Objective::Mse } else { Objective::Likelihood };
+            check_planar_sums(objective, k, seed, 10f64.powf(log_spread));
+        }
+    }
+
+    /// The planar sums against the general ones, bit for bit, at `theta * spread` for a
+    /// random `theta` from `seed`.
+    fn check_planar_sums(objective: Objective, k: usize, seed: u64, spread: f64) {
+        let (problem, theta) = random_problem_from(objective, k, seed);
+        let theta: Vec<f64> = theta.iter().map(|t| t * spread).collect();
+        let ws = &mut *problem.workspace.borrow_mut();
+        problem.param.decode_into(&theta, &mut ws.comps);
+        let (planar, general) = match objective {
+            Objective::Likelihood => (
+                problem.likelihood_sums_planar(ws),
+                (ws.acc.clone(), problem.likelihood_sums(2, ws)),
+            ),
+            Objective::Mse => (
+                problem.mse_sums_planar(ws),
+                (ws.acc.clone(), problem.mse_sums(2, ws)),
+            ),
+        };
+        let (planar_acc, general_total) = general;
+        assert_eq!(planar.to_bits(), general_total.to_bits(), "{objective:?}");
+        let bits = |a: &Accumulators| {
+            [&a.weight, &a.mean, &a.factor, &a.slope, &a.noise]
+                .into_iter()
+                .flatten()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            bits(&planar_acc),
+            bits(&ws.acc),
+            "{objective:?} {k} {spread}"
+        );
     }
 
     /// The shortcuts of [`exp`] change no value: libm's `exp` is 0 below the cut too, and
