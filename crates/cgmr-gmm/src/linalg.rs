@@ -67,18 +67,29 @@ pub(crate) fn invert_lower(l: &[f64], d: usize, out: &mut [f64]) {
 }
 
 /// [`cholesky`] of `a` into `l`, then [`invert_lower`] of `l` into `inverse` (skipped when
-/// the factorisation fails), for a dimension known at compile time: the same operations in
+/// the factorisation fails); `false` when it fails.
+#[inline(always)]
+pub(crate) fn cholesky_and_inverse(
+    a: &[f64],
+    d: usize,
+    l: &mut [f64],
+    inverse: &mut [f64],
+) -> bool {
+    if !cholesky(a, d, l) {
+        return false;
+    }
+    invert_lower(l, d, inverse);
+    true
+}
+
+/// [`cholesky_and_inverse`] for a dimension known at compile time: the same operations in
 /// the same order, with the loops unrolled.
 pub(crate) fn cholesky_and_inverse_fixed<const D: usize>(
     a: &[f64],
     l: &mut [f64],
     inverse: &mut [f64],
 ) -> bool {
-    if !cholesky(a, D, l) {
-        return false;
-    }
-    invert_lower(l, D, inverse);
-    true
+    cholesky_and_inverse(a, D, l, inverse)
 }
 
 /// `ln det(a)` from the lower Cholesky factor `l` of `a`.

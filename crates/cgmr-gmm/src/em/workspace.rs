@@ -341,12 +341,7 @@ impl Workspace {
                 4 => linalg::cholesky_and_inverse_fixed::<4>(cov, factor, precision),
                 5 => linalg::cholesky_and_inverse_fixed::<5>(cov, factor, precision),
                 6 => linalg::cholesky_and_inverse_fixed::<6>(cov, factor, precision),
-                _ => {
-                    linalg::cholesky(cov, d, factor) && {
-                        linalg::invert_lower(factor, d, precision);
-                        true
-                    }
-                }
+                _ => linalg::cholesky_and_inverse(cov, d, factor, precision),
             };
             if !factored {
                 self.collapsed.push(c);

@@ -159,20 +159,33 @@ impl Planar {
 /// `z = L^-1 (x - mu)` for a group, and `|z|^2`.
 #[inline(always)]
 fn whiten(g: &Group, x: [f64; 2], t: &mut Terms) -> Lanes {
-    // One quantity at a time over the lanes, so that each is one instruction in the wide
-    // build (a loop over the lanes doing both rows gave scalar divisions).
-    let (mut z0, mut z1, mut zz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+    let (mut d0, mut d1) = ([0.0; LANES], [0.0; LANES]);
     for l in 0..LANES {
-        z0[l] = (x[0] - g.mu0[l] - NO_TERMS) / g.l00[l];
+        d0[l] = x[0] - g.mu0[l];
+        d1[l] = x[1] - g.mu1[l];
     }
-    for l in 0..LANES {
-        z1[l] = (x[1] - g.mu1[l] - g.l10[l] * z0[l]) / g.l11[l];
-    }
+    let (z0, z1) = solve_lower(&g.l00, &g.l10, &g.l11, d0, d1);
+    let mut zz = [0.0; LANES];
     for l in 0..LANES {
         zz[l] = z0[l] * z0[l] + z1[l] * z1[l];
     }
     (t.z0, t.z1) = (z0, z1);
     zz
+}
+
+/// `L^-1 d` for a group, the general path's forward substitution. One quantity at a time
+/// over the lanes, so that each is one instruction in the wide build (a loop over the lanes
+/// doing both rows gave scalar divisions).
+#[inline(always)]
+fn solve_lower(l00: &Lanes, l10: &Lanes, l11: &Lanes, d0: Lanes, d1: Lanes) -> (Lanes, Lanes) {
+    let (mut z0, mut z1) = ([0.0; LANES], [0.0; LANES]);
+    for l in 0..LANES {
+        z0[l] = (d0[l] - NO_TERMS) / l00[l];
+    }
+    for l in 0..LANES {
+        z1[l] = (d1[l] - l10[l] * z0[l]) / l11[l];
+    }
+    (z0, z1)
 }
 
 /// `L^-T z` for a group. The wide build divides the four lanes at once, whatever the caller
@@ -275,16 +288,12 @@ impl SedsProblem {
             let (x, v) = ([x[0], x[1]], [v[0], v[1]]);
             for (g, t) in p.groups.iter().zip(p.terms.iter_mut()) {
                 let zz = whiten(g, x, t);
-                // `w = D^-1 e` one quantity at a time, as in `whiten`.
-                let (mut w0, mut w1) = ([0.0; LANES], [0.0; LANES]);
+                let (mut e0, mut e1) = ([0.0; LANES], [0.0; LANES]);
                 for l in 0..LANES {
-                    let e0 = v[0] - (g.a00[l] * x[0] + g.a01[l] * x[1]);
-                    w0[l] = (e0 - NO_TERMS) / g.d00[l];
+                    e0[l] = v[0] - (g.a00[l] * x[0] + g.a01[l] * x[1]);
+                    e1[l] = v[1] - (g.a10[l] * x[0] + g.a11[l] * x[1]);
                 }
-                for l in 0..LANES {
-                    let e1 = v[1] - (g.a10[l] * x[0] + g.a11[l] * x[1]);
-                    w1[l] = (e1 - g.d10[l] * w0[l]) / g.d11[l];
-                }
+                let (w0, w1) = solve_lower(&g.d00, &g.d10, &g.d11, e0, e1);
                 for l in 0..LANES {
                     let ww = w0[l] * w0[l] + w1[l] * w1[l];
                     t.log_weight[l] = g.log_prior[l]
